@@ -1,0 +1,118 @@
+// `snowsph run`, `snowsph check`, `snowsph params`.
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "cli.hpp"
+#include "snowsph/params.hpp"
+#include "snowsph/run.hpp"
+#include "snowsph/scene_json.hpp"
+#include "snowsph/summary_json.hpp"
+
+namespace snowsph::cli {
+
+int int_option(const std::string& name, const std::string& value, int min, int max) {
+  try {
+    std::size_t used = 0;
+    const int v = std::stoi(value, &used);
+    if (used == value.size() && v >= min && v <= max) return v;
+  } catch (const std::exception&) {
+  }
+  throw UsageError(name + " must be an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
+                   "], got '" + value + "'");
+}
+
+namespace {
+
+std::optional<Scene> load_or_report(const std::string& path) {
+  const SceneLoad load = load_scene_file(path);
+  if (!load.ok()) {
+    std::cerr << path << ": " << load.violations.size() << " problem(s):\n" << format_violations(load.violations);
+    return std::nullopt;
+  }
+  for (const auto& w : load.warnings) std::cerr << path << ": warning: " << w << "\n";
+  return load.scene;
+}
+
+std::string hms(double s) {
+  char b[32];
+  const long t = static_cast<long>(s + 0.5);
+  std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  return b;
+}
+
+// A progress bar on a terminal; plain lines (every 5 s) when the output is a file or pipe.
+std::function<void(const Progress&)> progress_printer() {
+  const bool tty = isatty(STDERR_FILENO);
+  auto last_line = std::make_shared<double>(-1e9);
+  return [tty, last_line](const Progress& p) {
+    const double frac = p.end_time > 0 ? std::min(1.0, p.time / p.end_time) : 1.0;
+    char line[200];
+    std::snprintf(line, sizeof line, "t = %.4f / %.4g s  %5.1f%%  %lld steps  %.0f steps/s  %.3g particle-steps/s  ETA %s",
+                  p.time, p.end_time, 100 * frac, static_cast<long long>(p.steps),
+                  p.wall_seconds > 0 ? p.steps / p.wall_seconds : 0.0, p.particle_steps_per_second,
+                  hms(p.eta_seconds).c_str());
+    if (tty) {
+      const int width = 24, filled = static_cast<int>(frac * width);
+      std::fprintf(stderr, "\r[%s%s] %s\033[K", std::string(filled, '#').c_str(),
+                   std::string(width - filled, '.').c_str(), line);
+      if (frac >= 1.0) std::fprintf(stderr, "\n");
+    } else if (p.wall_seconds - *last_line >= 5.0 || frac >= 1.0) {
+      *last_line = p.wall_seconds;
+      std::fprintf(stderr, "%s\n", line);
+    }
+  };
+}
+
+}  // namespace
+
+int cmd_run(const std::vector<std::string>& args) {
+  std::string scene_path, out;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  bool frames = true;
+  for (std::size_t k = 0; k < args.size(); ++k) {
+    if (args[k] == "--out" && k + 1 < args.size()) out = args[++k];
+    else if (args[k] == "--threads" && k + 1 < args.size()) threads = int_option("--threads", args[++k], 1, 1024);
+    else if (args[k] == "--no-frames") frames = false;
+    else if (!args[k].empty() && args[k][0] != '-' && scene_path.empty()) scene_path = args[k];
+    else throw UsageError("unexpected argument '" + args[k] + "'");
+  }
+  if (scene_path.empty()) throw UsageError("run needs a scene file");
+  if (out.empty()) throw UsageError("run needs --out DIR");
+  const auto scene = load_or_report(scene_path);
+  if (!scene) return 2;
+  RunOptions opt;
+  opt.out_dir = out;
+  opt.threads = threads;
+  opt.write_frames = frames;
+  opt.on_progress = progress_printer();
+  const RunResult res = run_scene(*scene, opt);
+  write_json_file(std::filesystem::path(out) / "summary.json", run_summary(*scene, res, threads));
+  std::cout << "snowsph: " << to_string(res.status) << " - " << res.steps << " steps to t = " << res.sim_time
+            << " s in " << res.wall_seconds << " s wall (" << res.fluid_particles << " fluid + "
+            << res.boundary_particles << " boundary particles, " << threads << " threads)\n";
+  if (res.diagnostic) std::cout << "snowsph: " << res.diagnostic->message() << "\n";
+  if (!res.limit_message.empty()) std::cout << "snowsph: " << res.limit_message << "\n";
+  std::cout << "snowsph: wrote " << out << "/summary.json, " << out << "/series.csv";
+  if (!res.frames.empty()) std::cout << ", " << out << "/frames.pvd (" << res.frames.size() << " frames; open in ParaView)";
+  std::cout << "\n";
+  return res.status == RunStatus::Completed ? 0 : 1;
+}
+
+int cmd_check(const std::vector<std::string>& args) {
+  if (args.size() != 1) throw UsageError("check takes one scene file");
+  const auto scene = load_or_report(args[0]);
+  if (!scene) return 2;
+  std::cout << describe_scene(*scene) << "\n";
+  return 0;
+}
+
+int cmd_params(const std::vector<std::string>& args) {
+  if (!args.empty() && args[0] != "--markdown") throw UsageError("params takes only --markdown");
+  std::cout << params_markdown();
+  return 0;
+}
+
+}  // namespace snowsph::cli

@@ -1,0 +1,37 @@
+// snowsph: command line over the solver library.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <stdexcept>
+
+#include "cli.hpp"
+
+namespace {
+const char* kUsage =
+    "usage: snowsph <command> [options]\n"
+    "  run SCENE.json --out DIR [--threads N] [--no-frames]   run a scene, write summary/series/frames\n"
+    "  check SCENE.json                                       validate a scene and describe it\n"
+    "  params [--markdown]                                    list every scene parameter\n"
+    "  bench [--particles N] [--repeats R] [--steps S]        time the force evaluation and the step\n";
+}
+
+int main(int argc, char** argv) {
+  if (argc < 2) { std::cerr << kUsage; return 2; }
+  const std::string cmd = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (cmd == "run") return snowsph::cli::cmd_run(args);
+    if (cmd == "check") return snowsph::cli::cmd_check(args);
+    if (cmd == "params") return snowsph::cli::cmd_params(args);
+    if (cmd == "bench") return snowsph::cli::cmd_bench(args);
+    if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::cout << kUsage; return 0; }
+    std::cerr << "snowsph: unknown command '" << cmd << "'\n" << kUsage;
+    return 2;
+  } catch (const snowsph::cli::UsageError& e) {
+    std::cerr << "snowsph " << cmd << ": " << e.what() << "\n" << kUsage;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "snowsph " << cmd << ": error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,52 @@
+// The solver's typed configuration: everything the numerical core needs, already validated (scene_json.cpp
+// turns a scene file into this; the core never sees JSON). Units are SI and stated beside each field.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "snowsph/neighbor_search.hpp"
+#include "snowsph/vec.hpp"
+
+namespace snowsph {
+
+// Monaghan (1992) artificial viscosity, Abdelrazek et al. (2014) eq 31-34.
+struct ArtificialViscosity {
+  double alpha = 0.01;    // linear (shear/bulk) coefficient, -
+  double beta = 1.0;      // quadratic (shock) coefficient, -
+  double epsilon = 0.01;  // singularity guard: mu_ij = h v.r / (r^2 + epsilon h^2), -
+};
+
+enum class MaterialModel { Newtonian };
+
+struct Material {
+  MaterialModel model = MaterialModel::Newtonian;
+  double viscosity = 0.0;  // dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
+};
+
+struct SolverConfig {
+  int dim = 3;
+  Vec3 gravity{0, 0, -9.81};   // m/s^2
+  double dx = 0.01;            // particle spacing, m
+  double h_factor = 1.3;       // smoothing length h = h_factor dx
+  double rho0 = 1000;          // reference density, kg/m^3
+  double gamma = 7;            // Tait exponent, eq 29
+  double sound_speed_factor = 10;  // c0 = factor * sqrt(2 g H), eq 30
+  double reference_depth = 0.1;    // H, m
+  double sound_speed = 0;          // c0 given directly, m/s; 0 derives it from the factor and H
+  Material material;
+  ArtificialViscosity art_visc;
+  double cfl = 0.2;            // Courant number C in dt = C min(...)
+  double density_ratio_min = 0.8;  // stop as unstable when a fluid rho/rho0 leaves [min, max]
+  double density_ratio_max = 1.25;
+  Box domain;                  // a particle outside it has escaped (unstable)
+  std::array<bool, 3> periodic{false, false, false};
+
+  double h() const { return h_factor * dx; }
+  double g_magnitude() const { return norm(gravity); }
+  double c0() const { return sound_speed > 0 ? sound_speed : sound_speed_factor * std::sqrt(2.0 * g_magnitude() * reference_depth); }
+  double tait_B() const { return c0() * c0() * rho0 / gamma; }
+  double particle_mass() const { return rho0 * (dim == 2 ? dx * dx : dx * dx * dx); }
+};
+
+}  // namespace snowsph

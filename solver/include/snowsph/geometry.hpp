@@ -1,0 +1,47 @@
+// Scene geometry -> particles, as one side-effect-free step: build_particles() reads a typed description and
+// returns a new particle set. Primitives: fluid blocks; tanks (walls facing in), solid boxes standing in the
+// flow (walls facing out) and rectangles (segments in 2-D) with a fluid side. Each wall is `layers` rows of
+// fixed "dynamic boundary" particles at spacing dx in the wall; row k lies (1/2 + k*layer_spacing) dx behind
+// the wall surface, so the first row sits one dx from the nearest fluid particle (the fluid lattice is
+// cell-centred: a block's particles sit dx/2 inside its faces), and successive rows are staggered.
+#pragma once
+#include <vector>
+
+#include "snowsph/config.hpp"
+#include "snowsph/particles.hpp"
+
+namespace snowsph {
+
+struct FluidBlock {
+  Box box;               // the fluid volume, m; particles fill it on a cell-centred lattice of spacing dx
+  Vec3 velocity{};       // initial velocity, m/s
+  bool hydrostatic = true;  // initial density from the hydrostatic pressure under the block's top face
+};
+
+enum class WallType { Tank, SolidBox, Rectangle };
+
+struct Wall {
+  WallType type = WallType::Tank;
+  Box box;               // Tank: the inner (fluid) region; SolidBox: the solid. m
+  bool open_top = true;  // Tank only: no wall on the top face (the face against gravity's axis)
+  Vec3 origin, u, v;     // Rectangle: corner and edge vectors (v unused in 2-D), m
+  bool flip = false;     // Rectangle: the fluid side is +n, n = u x v (3-D) or u rotated +90 deg (2-D); flip: -n
+  Kind kind = Kind::Wall;
+};
+
+struct Geometry {
+  std::vector<FluidBlock> blocks;
+  std::vector<Wall> walls;
+  int boundary_layers = 2;          // rows of boundary particles per wall
+  double boundary_layer_spacing = 0.5;  // distance between rows, in dx
+};
+
+// The fluid and boundary particles of a scene. Boundary particles touching the fluid at t = 0 start at the
+// hydrostatic density of the fluid above them, the others at rho0, so a fluid at rest starts near balance.
+Particles build_particles(const SolverConfig& cfg, const Geometry& geo);
+
+// Number of particles build_particles would make, without making them (for `snowsph check` and limits).
+struct ParticleCounts { std::size_t fluid = 0, boundary = 0; };
+ParticleCounts count_particles(const SolverConfig& cfg, const Geometry& geo);
+
+}  // namespace snowsph

@@ -1,0 +1,85 @@
+// Fixed-radius neighbour search on a uniform grid (cell size >= search radius, 3^dim cells visited), with
+// particles counting-sorted by cell. Narrow interface after CompactNSearch: update() bins the points,
+// cell_order() gives the permutation that stores neighbours close in memory (the caller reorders its
+// arrays), find_neighbors() fills a compressed (CSR) list. Periodic axes use the minimum-image convention.
+// No global state: each simulation owns its search object.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "snowsph/vec.hpp"
+
+namespace snowsph {
+
+struct Box {
+  Vec3 min, max;
+  Vec3 size() const { return max - min; }
+};
+
+// Neighbours of particle i are index[offset[i] .. offset[i+1]); i itself is excluded.
+struct NeighborList {
+  std::vector<std::uint32_t> offset;
+  std::vector<std::uint32_t> index;
+  std::size_t count(std::size_t i) const { return offset[i + 1] - offset[i]; }
+  std::size_t total() const { return index.size(); }
+};
+
+class NeighborhoodSearch {
+ public:
+  // radius: search radius (2h for the cubic spline). domain: the grid's extent; points outside are binned into
+  // the nearest edge cell (still found correctly, just less efficiently). periodic[a] wraps axis a over the
+  // domain, which then must be at least 3 radii long on that axis (throws std::invalid_argument otherwise).
+  NeighborhoodSearch(double radius, const Box& domain, std::array<bool, 3> periodic, int dim);
+
+  // Bins the points; must be called whenever they moved before find_neighbors()/cell_order().
+  void update(const std::vector<Vec3>& points);
+  // Permutation p such that points[p[0]], points[p[1]], ... are in cell order (valid after update()).
+  const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
+  // Fills out with every pair closer than the radius (as binned by the last update()). When `wanted` is
+  // given, only points with wanted[i] != 0 get a neighbour list (others get an empty one); all points are
+  // still candidates as neighbours. When `passive` is given, pairs of two passive points (passive[i] != 0 and
+  // passive[j] != 0, e.g. two fixed boundary particles, which never interact) are left out.
+  void find_neighbors(const std::vector<Vec3>& points, NeighborList& out, int threads,
+                      const std::vector<std::uint8_t>* wanted = nullptr,
+                      const std::vector<std::uint8_t>* passive = nullptr) const;
+
+  // x_a - x_b with the minimum-image convention on periodic axes.
+  Vec3 displacement(const Vec3& a, const Vec3& b) const {
+    Vec3 d = a - b;
+    for (int k = 0; k < 3; ++k)
+      if (period_[k] > 0) d[k] -= period_[k] * std::nearbyint(d[k] / period_[k]);
+    return d;
+  }
+  // Maps a point back into the domain along periodic axes.
+  Vec3 wrap(Vec3 p) const {
+    for (int k = 0; k < 3; ++k)
+      if (period_[k] > 0) {
+        p[k] -= period_[k] * std::floor((p[k] - domain_.min[k]) / period_[k]);
+        if (p[k] >= domain_.max[k]) p[k] = domain_.min[k];  // rounding at the upper edge
+      }
+    return p;
+  }
+  double radius() const { return radius_; }
+  std::array<int, 3> cells() const { return n_; }
+  bool any_periodic() const { return period_[0] > 0 || period_[1] > 0 || period_[2] > 0; }
+
+ private:
+  std::array<int, 3> cell_of(const Vec3& p) const;
+  std::size_t linear(int cx, int cy, int cz) const {
+    return (static_cast<std::size_t>(cz) * n_[1] + cy) * n_[0] + cx;
+  }
+
+  double radius_;
+  Box domain_;
+  int dim_;
+  std::array<int, 3> n_{1, 1, 1};
+  std::array<double, 3> inv_cell_{0, 0, 0};
+  std::array<double, 3> period_{0, 0, 0};
+  std::vector<std::uint32_t> cell_start_;  // size ncells+1
+  std::vector<std::uint32_t> sorted_;      // point indices in cell order
+  std::vector<std::uint32_t> point_cell_;  // cell of each point
+  mutable std::vector<std::vector<std::uint32_t>> buf_;  // per-thread scratch, kept to avoid reallocation
+};
+
+}  // namespace snowsph

@@ -1,0 +1,34 @@
+// Particle state in structure-of-arrays form. Fluid (snow/water) and boundary particles live in one set so a
+// single neighbour search serves both; `kind` tells them apart.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "snowsph/vec.hpp"
+
+namespace snowsph {
+
+enum class Kind : std::uint8_t { Fluid = 0, Wall = 1, Obstacle = 2 };
+
+struct Particles {
+  std::vector<Vec3> x;             // position, m
+  std::vector<Vec3> v;             // velocity, m/s (always 0 for boundary particles)
+  std::vector<double> rho;         // density, kg/m^3
+  std::vector<double> mass;        // kg
+  std::vector<Kind> kind;
+  std::vector<std::uint32_t> id;   // original index, stable under reordering
+
+  std::size_t size() const { return x.size(); }
+  bool is_fluid(std::size_t i) const { return kind[i] == Kind::Fluid; }
+  void add(const Vec3& pos, const Vec3& vel, double density, double m, Kind k) {
+    id.push_back(static_cast<std::uint32_t>(x.size()));
+    x.push_back(pos); v.push_back(vel); rho.push_back(density); mass.push_back(m); kind.push_back(k);
+  }
+  std::size_t count(Kind k) const {
+    std::size_t n = 0;
+    for (auto q : kind) n += (q == k);
+    return n;
+  }
+};
+
+}  // namespace snowsph

@@ -1,0 +1,44 @@
+// Physics terms as plain functions of one particle or one pair, so the loops in simulation.cpp read as the
+// paper's sums. Equation numbers: Abdelrazek, Kimura & Shimizu (2014), J. JSCE Ser. A2 70(2) I_681-I_690.
+#pragma once
+#include <cmath>
+
+#include "snowsph/vec.hpp"
+
+namespace snowsph::physics {
+
+// Tait equation of state, eq 29-30: P = B ((rho/rho0)^gamma - 1), B = c0^2 rho0 / gamma.
+inline double tait_pressure(double rho, double rho0, double B, double gamma) {
+  const double q = rho / rho0;
+  // gamma = 7 is the usual case: integer power by multiplication (std::pow is the step's single dearest call).
+  const double qg = gamma == 7.0 ? (q * q * q) * (q * q * q) * q : std::pow(q, gamma);
+  return B * (qg - 1.0);
+}
+
+// Monaghan artificial viscosity Pi_ij, eq 31-34. vij = v_i - v_j, rij = x_i - x_j; c_mean, rho_mean are the
+// pair means. Acts only on approaching pairs (v.r < 0).
+inline double artificial_viscosity(const Vec3& vij, const Vec3& rij, double r2, double h, double c_mean,
+                                   double rho_mean, double alpha, double beta, double epsilon) {
+  const double vr = dot(vij, rij);
+  if (vr >= 0) return 0.0;
+  const double mu = h * vr / (r2 + epsilon * h * h);
+  return (-alpha * c_mean * mu + beta * mu * mu) / rho_mean;
+}
+
+// Deviatoric strain-rate tensor from a velocity gradient G_ab = dv_a/dx_b (eq 26-28):
+// eps_ab = G_ab + G_ba - (2/dim) (div v) delta_ab. The trace is removed so that the viscous stress resists
+// shear only; compression is the equation of state's business (weakly compressible flow).
+inline Sym3 deviatoric_strain_rate(const double G[3][3], int dim) {
+  const double div = G[0][0] + G[1][1] + (dim == 3 ? G[2][2] : 0.0);
+  const double iso = 2.0 * div / dim;
+  Sym3 e;
+  e.xx = 2.0 * G[0][0] - iso;
+  e.yy = 2.0 * G[1][1] - iso;
+  e.zz = dim == 3 ? 2.0 * G[2][2] - iso : 0.0;
+  e.xy = G[0][1] + G[1][0];
+  e.xz = G[0][2] + G[2][0];
+  e.yz = G[1][2] + G[2][1];
+  return e;
+}
+
+}  // namespace snowsph::physics

@@ -1,0 +1,97 @@
+// One WCSPH simulation: state, neighbour search and the predictor-corrector step (Abdelrazek et al. 2014,
+// eq 36-39). Owns everything it uses, so any number of simulations can run side by side in one process.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "snowsph/config.hpp"
+#include "snowsph/kernel.hpp"
+#include "snowsph/neighbor_search.hpp"
+#include "snowsph/particles.hpp"
+
+namespace snowsph {
+
+// Which term bounded the time step: dt = C min(h/(c0+|v|max), sqrt(h/|a|max), 0.125 h^2/nu_max).
+enum class DtLimit { Courant = 0, Force = 1, Viscous = 2 };
+inline const char* to_string(DtLimit l) {
+  return l == DtLimit::Courant ? "courant" : l == DtLimit::Force ? "force" : "viscous";
+}
+
+// Why a run stopped early: where and what went out of bounds.
+struct Diagnostic {
+  std::int64_t step = 0;
+  double time = 0;          // s
+  std::int64_t particle = -1;  // original particle index (Particles::id), -1 when not particle-specific
+  std::string quantity;     // e.g. "density_ratio", "position", "time_step"
+  double value = 0;
+  std::string limit;        // the bound that was crossed, in words
+  std::string message() const;
+};
+
+struct DtStats {
+  double min = 0, max = 0, sum = 0;  // s
+  std::array<std::int64_t, 3> governed{0, 0, 0};  // steps bounded by each DtLimit
+};
+
+class Simulation {
+ public:
+  Simulation(const SolverConfig& cfg, Particles initial, int threads);
+
+  // Advances one full predictor-corrector step. Returns false (and sets diagnostic()) when the new state is
+  // unusable: NaN/inf, density ratio out of bounds, a particle out of the domain, or a collapsed time step.
+  // The state then stays at the last good step, so nothing non-finite is ever exposed.
+  bool step();
+  // Rates (continuity, momentum) at the current state, without advancing; for benchmarks and tests.
+  void compute_rates() { evaluate(); }
+  const std::vector<Vec3>& acceleration() const { return acc_; }
+  const std::vector<double>& density_rate() const { return drho_; }
+
+  double time() const { return t_; }
+  std::int64_t steps() const { return steps_; }
+  double last_dt() const { return last_dt_; }
+  const DtStats& dt_stats() const { return dt_stats_; }
+  const std::optional<Diagnostic>& diagnostic() const { return diag_; }
+  const SolverConfig& config() const { return cfg_; }
+  const Particles& particles() const { return P_; }
+  const std::vector<double>& pressure() const { return p_; }
+  int threads() const { return threads_; }
+  std::size_t fluid_count() const { return n_fluid_; }
+  double mean_neighbors() const;  // over fluid particles, at the last evaluation
+
+  // Diagnostics over fluid particles.
+  double kinetic_energy() const;  // J
+  double max_speed() const;       // m/s
+  std::pair<double, double> density_ratio_range() const;
+  double total_mass() const;      // kg, all fluid
+
+ private:
+  void evaluate();            // rates drho_, acc_ at the current state
+  void reorder_by_cell();     // renumbers particles along the grid's cell order
+  bool check(std::int64_t step, double t);
+
+  SolverConfig cfg_;
+  CubicSplineKernel kernel_;
+  NeighborhoodSearch search_;
+  NeighborList nl_;
+  Particles P_;
+  int threads_;
+  std::size_t n_fluid_ = 0;
+  double B_, c0_;
+  double t_ = 0;
+  std::int64_t steps_ = 0;
+  double last_dt_ = 0;
+  DtStats dt_stats_;
+  std::optional<Diagnostic> diag_;
+
+  std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
+  std::vector<double> p_, drho_;
+  std::vector<Vec3> acc_;
+  std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
+  std::vector<Vec3> x0_, v0_;
+  std::vector<double> rho0_;
+};
+
+}  // namespace snowsph

@@ -1,0 +1,164 @@
+#include "snowsph/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <unordered_set>
+
+#include "snowsph/neighbor_search.hpp"
+
+namespace snowsph {
+namespace {
+
+// Number of lattice intervals along a length (at least 1, so a thin wall still gets particles).
+int intervals(double len, double dx) { return std::max(1, static_cast<int>(std::lround(len / dx))); }
+
+int up_axis(int dim) { return dim - 1; }
+
+// Calls emit(p) for the points of one fluid block (cell-centred lattice).
+void block_points(const FluidBlock& b, const SolverConfig& c, const std::function<void(const Vec3&)>& emit) {
+  int n[3] = {1, 1, 1};
+  for (int a = 0; a < c.dim; ++a) n[a] = std::max(0, static_cast<int>(std::lround((b.box.max[a] - b.box.min[a]) / c.dx)));
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        Vec3 p{b.box.min.x + (i + 0.5) * c.dx, b.box.min.y + (j + 0.5) * c.dx, 0.0};
+        p.z = c.dim == 3 ? b.box.min.z + (k + 0.5) * c.dx : 0.0;
+        emit(p);
+      }
+}
+
+// Nodes of the axis-aligned face {x_a = coord} of box B, spacing close to dx, edges included.
+void face_points(const Box& B, int a, double coord, const SolverConfig& c,
+                 const std::function<void(const Vec3&)>& emit) {
+  int t[2] = {-1, -1}, nt = 0;
+  for (int b = 0; b < c.dim; ++b) if (b != a) t[nt++] = b;
+  int n0 = nt > 0 ? intervals(B.max[t[0]] - B.min[t[0]], c.dx) : 0;
+  int n1 = nt > 1 ? intervals(B.max[t[1]] - B.min[t[1]], c.dx) : 0;
+  for (int j = 0; j <= n1; ++j)
+    for (int i = 0; i <= n0; ++i) {
+      Vec3 p;
+      p[a] = coord;
+      if (nt > 0) p[t[0]] = B.min[t[0]] + (B.max[t[0]] - B.min[t[0]]) * i / n0;
+      if (nt > 1) p[t[1]] = B.min[t[1]] + (B.max[t[1]] - B.min[t[1]]) * j / n1;
+      emit(p);
+    }
+}
+
+void wall_points(const Wall& w, const SolverConfig& c, int layers, double spacing,
+                 const std::function<void(const Vec3&)>& emit) {
+  for (int k = 0; k < layers; ++k) {
+    const double d = (0.5 + k * spacing) * c.dx;  // distance of row k behind the wall surface
+    if (w.type == WallType::Rectangle) {
+      Vec3 nrm = c.dim == 3 ? cross(w.u, w.v) : Vec3{-w.u.y, w.u.x, 0};
+      nrm *= (w.flip ? -1.0 : 1.0) / norm(nrm);
+      const int nu = intervals(norm(w.u), c.dx), nv = c.dim == 3 ? intervals(norm(w.v), c.dx) : 0;
+      // Odd rows are shifted by half a spacing along the wall (staggered) and have one point fewer.
+      const double s = (k % 2) ? 0.5 : 0.0;
+      const int mu = (k % 2) ? nu - 1 : nu, mv = (k % 2 && c.dim == 3) ? nv - 1 : nv;
+      for (int j = 0; j <= mv; ++j)
+        for (int i = 0; i <= mu; ++i) {
+          Vec3 p = w.origin + ((i + s) / nu) * w.u - d * nrm;
+          if (c.dim == 3) p += ((j + s) / nv) * w.v;
+          emit(p);
+        }
+      continue;
+    }
+    // Boxes: row k lies on the box grown (tank) or shrunk (solid) by d. Growing by a further dx/2 per row
+    // shifts the nodes by dx/2 along the wall, which is the stagger.
+    const double grow = w.type == WallType::Tank ? d : -d;
+    Box B{w.box.min - Vec3{grow, grow, c.dim == 3 ? grow : 0}, w.box.max + Vec3{grow, grow, c.dim == 3 ? grow : 0}};
+    bool degenerate = false;
+    for (int a = 0; a < c.dim; ++a)
+      if (B.max[a] < B.min[a]) { degenerate = true; }
+    if (degenerate) break;  // a solid thinner than this row: the outer rows already close it
+    for (int a = 0; a < c.dim; ++a) {
+      face_points(B, a, B.min[a], c, emit);
+      const bool open = w.type == WallType::Tank && w.open_top && a == up_axis(c.dim);
+      if (!open && B.max[a] > B.min[a]) face_points(B, a, B.max[a], c, emit);
+    }
+  }
+}
+
+struct PointKey {
+  long long a, b, c;
+  bool operator==(const PointKey&) const = default;
+};
+struct PointKeyHash {
+  std::size_t operator()(const PointKey& k) const {
+    return std::hash<long long>()(k.a * 73856093LL ^ k.b * 19349663LL ^ k.c * 83492791LL);
+  }
+};
+
+double hydrostatic_density(const SolverConfig& c, double depth) {
+  if (depth <= 0) return c.rho0;
+  const double p = c.rho0 * c.g_magnitude() * depth;
+  return c.rho0 * std::pow(1.0 + p / c.tait_B(), 1.0 / c.gamma);  // inverse of eq 29
+}
+
+Vec3 up_vector(const SolverConfig& c) {
+  const double g = c.g_magnitude();
+  return g > 0 ? c.gravity * (-1.0 / g) : Vec3{};
+}
+
+}  // namespace
+
+ParticleCounts count_particles(const SolverConfig& cfg, const Geometry& geo) {
+  ParticleCounts n;
+  for (const auto& b : geo.blocks) block_points(b, cfg, [&](const Vec3&) { ++n.fluid; });
+  std::unordered_set<PointKey, PointKeyHash> seen;
+  const double q = 1e-3 * cfg.dx;
+  for (const auto& w : geo.walls)
+    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p) {
+      if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second) ++n.boundary;
+    });
+  return n;
+}
+
+Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
+  Particles P;
+  const double m = cfg.particle_mass();
+  const Vec3 up = up_vector(cfg);
+  std::vector<double> surface;  // per fluid particle: up-coordinate of its block's top face, m
+  for (const auto& b : geo.blocks) {
+    double top = -1e300;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Vec3 p{(corner & 1) ? b.box.max.x : b.box.min.x, (corner & 2) ? b.box.max.y : b.box.min.y,
+                   (corner & 4) ? b.box.max.z : b.box.min.z};
+      top = std::max(top, dot(up, p));
+    }
+    block_points(b, cfg, [&](const Vec3& p) {
+      const double rho = b.hydrostatic ? hydrostatic_density(cfg, top - dot(up, p)) : cfg.rho0;
+      P.add(p, b.velocity, rho, m, Kind::Fluid);
+      surface.push_back(b.hydrostatic ? top : -1e300);
+    });
+  }
+  const std::size_t nf = P.size();
+  std::unordered_set<PointKey, PointKeyHash> seen;
+  const double q = 1e-3 * cfg.dx;
+  for (const auto& w : geo.walls)
+    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p) {
+      if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second)
+        P.add(p, Vec3{}, cfg.rho0, m, w.kind);
+    });
+  if (nf == 0 || nf == P.size()) return P;
+
+  // Boundary particles within reach of fluid start at the hydrostatic density under the highest fluid
+  // surface they see, so the wall already carries the fluid's weight at t = 0.
+  Box grid = cfg.domain;
+  NeighborhoodSearch ns(2.0 * cfg.h(), grid, {false, false, false}, cfg.dim);
+  ns.update(P.x);
+  NeighborList nl;
+  std::vector<std::uint8_t> wanted(P.size(), 0);
+  std::fill(wanted.begin() + static_cast<std::ptrdiff_t>(nf), wanted.end(), 1);
+  ns.find_neighbors(P.x, nl, 1, &wanted);
+  for (std::size_t i = nf; i < P.size(); ++i) {
+    double s = -1e300;
+    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
+      if (nl.index[k] < nf) s = std::max(s, surface[nl.index[k]]);
+    if (s > -1e299) P.rho[i] = hydrostatic_density(cfg, s - dot(up, P.x[i]));
+  }
+  return P;
+}
+
+}  // namespace snowsph

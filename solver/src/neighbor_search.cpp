@@ -1,0 +1,117 @@
+#include "snowsph/neighbor_search.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace snowsph {
+
+NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::array<bool, 3> periodic, int dim)
+    : radius_(radius), domain_(domain), dim_(dim) {
+  if (!(radius > 0)) throw std::invalid_argument("neighbour search radius must be positive");
+  for (int a = 0; a < 3; ++a) {
+    const double len = domain.max[a] - domain.min[a];
+    if (a >= dim) { n_[a] = 1; inv_cell_[a] = 0; continue; }
+    if (!(len > 0)) throw std::invalid_argument("neighbour search domain must have positive extent");
+    // Cells no smaller than the radius, so the 3^dim block around a point's cell holds all its neighbours.
+    // Cap the count so a huge, sparse domain cannot exhaust memory (a coarser grid is still correct).
+    n_[a] = std::clamp(static_cast<int>(std::floor(len / radius)), 1, 1 << 12);
+    inv_cell_[a] = n_[a] / len;
+    if (periodic[a]) {
+      if (n_[a] < 3)
+        throw std::invalid_argument("periodic axis " + std::to_string(a) + " must span at least 3 search radii");
+      period_[a] = len;
+    }
+  }
+  const std::size_t ncells = static_cast<std::size_t>(n_[0]) * n_[1] * n_[2];
+  if (ncells > (std::size_t{1} << 27)) throw std::invalid_argument("neighbour grid too large");
+  cell_start_.assign(ncells + 1, 0);
+}
+
+std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
+  std::array<int, 3> c{0, 0, 0};
+  for (int a = 0; a < dim_; ++a) {
+    const double f = (p[a] - domain_.min[a]) * inv_cell_[a];
+    // NaN or far-away points land in an edge cell; the solver's checks report them separately.
+    c[a] = f >= 0 ? (f < n_[a] ? static_cast<int>(f) : n_[a] - 1) : 0;
+  }
+  return c;
+}
+
+void NeighborhoodSearch::update(const std::vector<Vec3>& points) {
+  const std::size_t n = points.size();
+  point_cell_.resize(n);
+  std::fill(cell_start_.begin(), cell_start_.end(), 0u);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = cell_of(points[i]);
+    point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
+    ++cell_start_[point_cell_[i] + 1];
+  }
+  for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+  // Counting sort: stable, so points within a cell keep their relative order (deterministic neighbour order).
+  sorted_.resize(n);
+  std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) sorted_[fill[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
+}
+
+void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, NeighborList& out, int threads,
+                                        const std::vector<std::uint8_t>* wanted,
+                                        const std::vector<std::uint8_t>* passive) const {
+  const std::size_t n = points.size();
+  out.offset.assign(n + 1, 0);
+  const double r2 = radius_ * radius_;
+  const int nt = std::max(1, threads);
+  // Each thread fills a contiguous range of points into its own buffer; buffers are concatenated in order,
+  // so the list is identical whatever the thread count.
+  auto& buf = buf_;
+  if (static_cast<int>(buf.size()) < nt) buf.resize(nt);
+  for (auto& b : buf) b.clear();  // the runtime may grant fewer threads than asked
+  const int dz = dim_ == 3 ? 1 : 0;
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = omp_get_thread_num();
+    const int tn = omp_get_num_threads();
+    const std::size_t lo = n * t / tn, hi = n * (t + 1) / tn;
+    auto& mine = buf[t];
+    for (std::size_t i = lo; i < hi; ++i) {
+      const std::size_t start = mine.size();
+      if (!wanted || (*wanted)[i]) {
+        const bool i_passive = passive && (*passive)[i];
+        const auto c = cell_of(points[i]);
+        for (int oz = -dz; oz <= dz; ++oz)
+          for (int oy = -1; oy <= 1; ++oy)
+            for (int ox = -1; ox <= 1; ++ox) {
+              int cc[3] = {c[0] + ox, c[1] + oy, c[2] + oz};
+              bool skip = false;
+              for (int a = 0; a < 3; ++a) {
+                if (cc[a] >= 0 && cc[a] < n_[a]) continue;
+                if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
+                else skip = true;
+              }
+              if (skip) continue;
+              const std::size_t cell = linear(cc[0], cc[1], cc[2]);
+              for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+                const std::uint32_t j = sorted_[k];
+                if (j == i || (i_passive && (*passive)[j])) continue;
+                const Vec3 d = displacement(points[i], points[j]);
+                if (dot(d, d) < r2) mine.push_back(j);
+              }
+            }
+      }
+      out.offset[i + 1] = static_cast<std::uint32_t>(mine.size() - start);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] += out.offset[i];
+  if (out.offset[n] > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
+  out.index.resize(out.offset[n]);
+  std::size_t pos = 0;
+  for (const auto& b : buf) {
+    std::copy(b.begin(), b.end(), out.index.begin() + static_cast<std::ptrdiff_t>(pos));
+    pos += b.size();
+  }
+}
+
+}  // namespace snowsph

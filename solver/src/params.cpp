@@ -1,0 +1,162 @@
+#include "snowsph/params.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace snowsph {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using T = ParamType;
+
+// Box-type walls are "tank" (fluid inside) and "solid_box" (fluid outside); "rectangle" is a plane piece.
+constexpr const char* kBoxes = "tank,solid_box";
+
+const ParamSpec kParams[] = {
+  {"/name", T::String, "", nullptr, 0, 0, false, nullptr, nullptr, "Scene name, used in outputs."},
+  {"/description", T::String, "", "\"\"", 0, 0, false, nullptr, nullptr, "Free text."},
+  {"/dimension", T::Integer, "-", nullptr, 2, 3, false, nullptr, nullptr, "2 (x, y; y up) or 3 (x, y, z; z up)."},
+  {"/gravity", T::Vector, "m/s^2", "null", -1000, 1000, false, nullptr, nullptr,
+   "Gravity vector; default 9.81 m/s^2 down the last axis. Its opposite is 'up' for hydrostatics."},
+  {"/end_time", T::Number, "s", nullptr, 0, 1e4, true, nullptr, nullptr, "Simulated time to reach."},
+  {"/output", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Output cadence."},
+  {"/output/interval", T::Number, "s", "0.01", 0, 1e4, true, nullptr, nullptr, "Spacing of series.csv rows."},
+  {"/output/frame_interval", T::Number, "s", "0.05", 0, 1e4, false, nullptr, nullptr,
+   "Spacing of VTK frames; 0 writes none (the last state is always written when frames are on)."},
+  {"/limits", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Hard caps, so that no run hangs."},
+  {"/limits/max_steps", T::Integer, "-", "10000000", 1, 1e9, false, nullptr, nullptr, "Step cap."},
+  {"/limits/max_wall_seconds", T::Number, "s", "3600", 0, 1e6, true, nullptr, nullptr, "Wall-clock cap."},
+  {"/resolution", T::Object, "", nullptr, 0, 0, false, nullptr, nullptr, "Particle spacing and kernel size."},
+  {"/resolution/dx", T::Number, "m", nullptr, 1e-4, 10, false, nullptr, nullptr, "Initial particle spacing dx."},
+  {"/resolution/h_factor", T::Number, "-", "1.3", 1.0, 2.5, false, nullptr, nullptr,
+   "Smoothing length h = h_factor * dx; the cubic spline reaches 2h."},
+  {"/fluid", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Weakly compressible fluid (eq 29-30)."},
+  {"/fluid/rho0", T::Number, "kg/m^3", "1000", 1, 1e5, false, nullptr, nullptr, "Reference density rho0."},
+  {"/fluid/gamma", T::Number, "-", "7", 1, 10, false, nullptr, nullptr, "Tait exponent."},
+  {"/fluid/sound_speed_factor", T::Number, "-", "10", 1, 100, false, nullptr, nullptr,
+   "c0 = factor * sqrt(2 g H); 10 keeps density variations near 1%."},
+  {"/fluid/reference_depth", T::Number, "m", "0", 0, 1e4, false, nullptr, nullptr,
+   "H in c0 = factor * sqrt(2 g H); 0 takes the tallest fluid block's height."},
+  {"/fluid/sound_speed", T::Number, "m/s", "0", 0, 1e5, false, nullptr, nullptr,
+   "c0 given directly (overrides factor and H); 0 derives it."},
+  {"/material", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Rheology."},
+  {"/material/model", T::String, "", "\"newtonian\"", 0, 0, false, "newtonian", nullptr,
+   "Material module: newtonian (constant viscosity)."},
+  {"/material/viscosity", T::Number, "Pa s", "0", 0, 1e7, false, nullptr, nullptr,
+   "Dynamic viscosity mu (stress tensor form, eq 25-28); 0 skips the viscous pass."},
+  {"/artificial_viscosity", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Monaghan (eq 31-34)."},
+  {"/artificial_viscosity/alpha", T::Number, "-", "0.01", 0, 10, false, nullptr, nullptr, "Linear term alpha."},
+  {"/artificial_viscosity/beta", T::Number, "-", "1.0", 0, 10, false, nullptr, nullptr, "Quadratic term beta."},
+  {"/artificial_viscosity/epsilon", T::Number, "-", "0.01", 1e-6, 1, false, nullptr, nullptr,
+   "Singularity guard epsilon in mu_ij = h v.r/(r^2 + epsilon h^2)."},
+  {"/time_stepping", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Predictor-corrector (eq 36-39)."},
+  {"/time_stepping/cfl", T::Number, "-", "0.2", 0, 1, true, nullptr, nullptr,
+   "C in dt = C min(h/(c0+|v|max), sqrt(h/|a|max), 0.125 h^2/nu)."},
+  {"/stability", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Bounds that stop a run as unstable."},
+  {"/stability/density_ratio_min", T::Number, "-", "0.8", 0.01, 1, false, nullptr, nullptr,
+   "Lowest fluid rho/rho0 allowed."},
+  {"/stability/density_ratio_max", T::Number, "-", "1.25", 1, 100, false, nullptr, nullptr,
+   "Highest fluid rho/rho0 allowed."},
+  {"/domain", T::Object, "", nullptr, 0, 0, false, nullptr, nullptr, "Outside this box a particle has escaped."},
+  {"/domain/min", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, nullptr, "Lower corner."},
+  {"/domain/max", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, nullptr, "Upper corner."},
+  {"/domain/periodic", T::BoolVector, "", "null", 0, 0, false, nullptr, nullptr,
+   "Per-axis periodic wrap (default none); a periodic axis must span at least 6h."},
+  {"/boundary", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Dynamic boundary particles (section 4)."},
+  {"/boundary/layers", T::Integer, "-", "2", 1, 8, false, nullptr, nullptr, "Rows of particles per wall."},
+  {"/boundary/layer_spacing", T::Number, "dx", "0.5", 0.25, 2, false, nullptr, nullptr,
+   "Distance between rows, in dx; rows are staggered by dx/2 along the wall."},
+  {"/fluid_blocks", T::Array, "", nullptr, 0, 0, false, nullptr, nullptr, "Fluid volumes (at least one)."},
+  {"/fluid_blocks/*/min", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, nullptr, "Lower corner."},
+  {"/fluid_blocks/*/max", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, nullptr, "Upper corner."},
+  {"/fluid_blocks/*/velocity", T::Vector, "m/s", "null", -1e3, 1e3, false, nullptr, nullptr,
+   "Initial velocity (default 0)."},
+  {"/fluid_blocks/*/hydrostatic", T::Bool, "", "true", 0, 0, false, nullptr, nullptr,
+   "Start at the hydrostatic density below the block's top."},
+  {"/walls", T::Array, "", "[]", 0, 0, false, nullptr, nullptr, "Boundaries; none listed, none made."},
+  {"/walls/*/type", T::String, "", nullptr, 0, 0, false, "tank,solid_box,rectangle", nullptr,
+   "tank: box with walls facing in; solid_box: obstacle, walls facing out; rectangle: plane piece."},
+  {"/walls/*/min", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, kBoxes, "Lower corner of the box."},
+  {"/walls/*/max", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, kBoxes, "Upper corner of the box."},
+  {"/walls/*/open_top", T::Bool, "", "true", 0, 0, false, nullptr, "tank", "No wall on the top face."},
+  {"/walls/*/origin", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, "rectangle", "A corner."},
+  {"/walls/*/u", T::Vector, "m", nullptr, -1e5, 1e5, false, nullptr, "rectangle", "First edge vector."},
+  {"/walls/*/v", T::Vector, "m", "null", -1e5, 1e5, false, nullptr, "rectangle",
+   "Second edge vector (3-D only, required there)."},
+  {"/walls/*/flip", T::Bool, "", "false", 0, 0, false, nullptr, "rectangle",
+   "Fluid on the -n side (n = u x v in 3-D, u turned +90 deg in 2-D)."},
+  {"/walls/*/kind", T::String, "", "\"wall\"", 0, 0, false, "wall,obstacle", nullptr,
+   "Label kept in outputs: wall or obstacle."},
+  {"/metrics", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Case metrics in series.csv and summary."},
+  {"/metrics/front", T::Object, "", "null", 0, 0, false, nullptr, nullptr, "Surge front position."},
+  {"/metrics/front/axis", T::Integer, "-", "0", 0, 2, false, nullptr, nullptr, "Axis of travel (0 = x)."},
+  {"/metrics/front/origin", T::Number, "m", "0", -1e5, 1e5, false, nullptr, nullptr,
+   "Front = max fluid coordinate + dx/2 - origin."},
+  {"/metrics/front/scale", T::Number, "m", "1", 0, 1e5, true, nullptr, nullptr, "Z = front / scale."},
+  {"/metrics/column_height", T::Object, "", "null", 0, 0, false, nullptr, nullptr, "Residual column height."},
+  {"/metrics/column_height/axis", T::Integer, "-", "0", 0, 2, false, nullptr, nullptr, "Horizontal axis."},
+  {"/metrics/column_height/at", T::Number, "m", "0", -1e5, 1e5, false, nullptr, nullptr, "Band start."},
+  {"/metrics/column_height/band", T::Number, "m", nullptr, 0, 1e5, true, nullptr, nullptr, "Band width."},
+  {"/metrics/column_height/base", T::Number, "m", "0", -1e5, 1e5, false, nullptr, nullptr, "Floor level."},
+  {"/metrics/column_height/scale", T::Number, "m", "1", 0, 1e5, true, nullptr, nullptr, "H = height / scale."},
+};
+
+std::string num(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+std::span<const ParamSpec> scene_params() { return kParams; }
+
+const ParamSpec* find_param(const std::string& pattern) {
+  for (const auto& p : kParams)
+    if (pattern == p.pointer) return &p;
+  return nullptr;
+}
+
+const char* to_string(ParamType t) {
+  switch (t) {
+    case T::Number: return "number";
+    case T::Integer: return "integer";
+    case T::Bool: return "boolean";
+    case T::String: return "string";
+    case T::Vector: return "number[dim]";
+    case T::BoolVector: return "boolean[dim]";
+    case T::Array: return "array";
+    case T::Object: return "object";
+  }
+  return "?";
+}
+
+std::string range_text(const ParamSpec& p) {
+  if (p.choices) {
+    std::string c = p.choices;
+    for (std::size_t k = 0; (k = c.find(',', k)) != std::string::npos; k += 2) c.replace(k, 1, ", ");
+    return "one of: " + c;
+  }
+  if (p.type == T::Number || p.type == T::Integer || p.type == T::Vector)
+    return std::string(p.min_exclusive ? "(" : "[") + num(p.min) + ", " + num(p.max) + "]";
+  return "";
+}
+
+std::string params_markdown() {
+  std::ostringstream s;
+  s << "| key (JSON pointer) | type | unit | default | range | description |\n"
+    << "|---|---|---|---|---|---|\n";
+  for (const auto& p : kParams) {
+    std::string def = p.default_json ? p.default_json : "required";
+    if (def == "null") def = "see description";
+    std::string desc = p.description;
+    if (p.applies_to) desc += " (walls of type: " + std::string(p.applies_to) + ")";
+    s << "| `" << p.pointer << "` | " << to_string(p.type) << " | " << p.unit << " | " << def << " | "
+      << range_text(p) << " | " << desc << " |\n";
+  }
+  return s.str();
+}
+
+}  // namespace snowsph

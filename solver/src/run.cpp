@@ -1,0 +1,116 @@
+#include "snowsph/run.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+
+#include "snowsph/vtk_writer.hpp"
+
+namespace snowsph {
+
+void write_series_csv(const std::filesystem::path& file, const std::vector<NamedValues>& rows) {
+  const auto tmp = std::filesystem::path(file.string() + ".tmp");
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out.precision(10);
+    if (!rows.empty()) {
+      for (std::size_t k = 0; k < rows[0].size(); ++k) out << (k ? "," : "") << rows[0][k].first;
+      out << "\n";
+    }
+    for (const auto& r : rows) {
+      for (std::size_t k = 0; k < r.size(); ++k) out << (k ? "," : "") << r[k].second;
+      out << "\n";
+    }
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+RunResult run_scene(const Scene& scene, const RunOptions& opt) {
+  using clock = std::chrono::steady_clock;
+  const auto t_start = clock::now();
+  auto wall = [&] { return std::chrono::duration<double>(clock::now() - t_start).count(); };
+
+  Simulation sim(scene.solver, build_particles(scene.solver, scene.geometry), opt.threads);
+  RunResult res;
+  res.fluid_particles = sim.fluid_count();
+  res.boundary_particles = sim.particles().size() - sim.fluid_count();
+  res.initial_mass = sim.total_mass();
+
+  const bool write = !opt.out_dir.empty();
+  const bool frames = write && opt.write_frames && scene.run.frame_interval > 0;
+  std::vector<std::pair<double, std::string>> pvd;
+  if (write) std::filesystem::create_directories(opt.out_dir);
+  if (frames) std::filesystem::create_directories(opt.out_dir / "frames");
+
+  auto write_frame = [&] {
+    char name[64];
+    std::snprintf(name, sizeof name, "frames/frame_%05zu.vtp", pvd.size());
+    write_vtp(opt.out_dir / name, sim.particles(), sim.pressure());
+    pvd.emplace_back(sim.time(), name);
+    res.frames.emplace_back(name);
+    write_pvd(opt.out_dir / "frames.pvd", pvd);
+  };
+
+  const RunControl& rc = scene.run;
+  double next_row = 0, next_frame = 0, next_progress = 0;
+  // Tolerance so that an output time hit to rounding is not skipped.
+  const double eps = 1e-9 * std::max(1.0, rc.end_time);
+  auto outputs = [&] {
+    if (sim.time() + eps >= next_row) {
+      res.series.push_back(series_row(sim, scene.metrics));
+      while (next_row <= sim.time() + eps) next_row += rc.output_interval;
+    }
+    if (frames && sim.time() + eps >= next_frame) {
+      write_frame();
+      while (next_frame <= sim.time() + eps) next_frame += rc.frame_interval;
+    }
+  };
+  auto progress = [&](bool force) {
+    const double w = wall();
+    if (!opt.on_progress || (!force && w < next_progress)) return;
+    next_progress = w + opt.progress_interval;
+    Progress p{sim.time(), rc.end_time, sim.steps(), w, 0, 0};
+    if (w > 0) p.particle_steps_per_second = static_cast<double>(sim.particles().size()) * sim.steps() / w;
+    if (sim.time() > 0) p.eta_seconds = w * (rc.end_time - sim.time()) / sim.time();
+    opt.on_progress(p);
+  };
+
+  outputs();
+  res.status = RunStatus::Completed;
+  while (sim.time() + eps < rc.end_time) {
+    if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) { res.status = RunStatus::Cancelled; break; }
+    if (sim.steps() >= rc.max_steps) {
+      res.status = RunStatus::LimitReached;
+      res.limit_message = "step cap reached (run.max_steps = " + std::to_string(rc.max_steps) + ")";
+      break;
+    }
+    if (wall() > rc.max_wall_seconds) {
+      res.status = RunStatus::LimitReached;
+      res.limit_message = "wall-clock cap reached (run.max_wall_seconds = " + std::to_string(rc.max_wall_seconds) + " s)";
+      break;
+    }
+    if (!sim.step()) { res.status = RunStatus::Unstable; res.diagnostic = sim.diagnostic(); break; }
+    outputs();
+    progress(false);
+  }
+  // Always close with the last state (a frame and a row), also for runs that stopped early.
+  if (res.series.empty() || res.series.back()[0].second != sim.time()) res.series.push_back(series_row(sim, scene.metrics));
+  if (frames && (pvd.empty() || pvd.back().first != sim.time())) write_frame();
+  progress(true);
+
+  res.steps = sim.steps();
+  res.sim_time = sim.time();
+  res.wall_seconds = wall();
+  res.particle_steps_per_second =
+      res.wall_seconds > 0 ? static_cast<double>(sim.particles().size()) * res.steps / res.wall_seconds : 0;
+  res.mean_neighbors = sim.mean_neighbors();
+  res.dt = sim.dt_stats();
+  res.final_mass = sim.total_mass();
+  res.final_metrics = case_metrics(sim, scene.metrics);
+  if (write) write_series_csv(opt.out_dir / "series.csv", res.series);
+  return res;
+}
+
+}  // namespace snowsph

@@ -1,0 +1,361 @@
+#include "snowsph/scene_json.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "snowsph/params.hpp"
+
+namespace snowsph {
+namespace {
+
+using json = nlohmann::json;
+
+// Pointer pattern of a concrete pointer: array indices become "*" ("/walls/3/min" -> "/walls/*/min").
+std::string pattern_of(const std::string& ptr) {
+  std::string out;
+  std::size_t k = 0;
+  while (k < ptr.size()) {
+    const std::size_t next = ptr.find('/', k + 1);
+    const std::string seg = ptr.substr(k + 1, next == std::string::npos ? std::string::npos : next - k - 1);
+    const bool index = !seg.empty() && seg.find_first_not_of("0123456789") == std::string::npos;
+    out += "/" + (index ? std::string("*") : seg);
+    if (next == std::string::npos) break;
+    k = next;
+  }
+  return out;
+}
+
+bool in_list(const char* list, const std::string& item) {
+  if (!list) return true;
+  std::stringstream s(list);
+  for (std::string tok; std::getline(s, tok, ',');)
+    if (tok == item) return true;
+  return false;
+}
+
+class Reader {
+ public:
+  Reader(const json& doc, int dim) : doc_(doc), dim_(dim) {}
+  std::vector<Violation> errors;
+  json norm = json::object();
+
+  void fail(const std::string& ptr, const json* v, const std::string& msg) {
+    errors.push_back({ptr, v ? v->dump() : "", msg});
+  }
+  const json* at(const std::string& ptr) const {
+    const json::json_pointer jp(ptr);
+    return doc_.contains(jp) ? &doc_.at(jp) : nullptr;
+  }
+  bool present(const std::string& ptr) const { return at(ptr) != nullptr; }
+
+  // The validated value at `ptr` (default filled in), or null on error / absent optional without default.
+  json get(const std::string& ptr) {
+    const ParamSpec* spec = find_param(pattern_of(ptr));
+    if (!spec) throw std::logic_error("no parameter spec for " + ptr);
+    const json* v = at(ptr);
+    json val;
+    if (!v || v->is_null()) {
+      if (!spec->default_json) { fail(ptr, nullptr, "required " + std::string(to_string(spec->type)) + " is missing"); return {}; }
+      val = json::parse(spec->default_json);
+      if (!val.is_null()) norm[json::json_pointer(ptr)] = val;
+      return val;
+    }
+    if (!check(ptr, *spec, *v)) return {};
+    norm[json::json_pointer(ptr)] = *v;
+    return *v;
+  }
+  double number(const std::string& ptr, double fallback = 0) {
+    const json v = get(ptr);
+    return v.is_number() ? v.get<double>() : fallback;
+  }
+  Vec3 vec(const std::string& ptr, Vec3 fallback = {}) {
+    const json v = get(ptr);
+    if (!v.is_array()) return fallback;
+    Vec3 out;
+    for (int a = 0; a < dim_; ++a) out[a] = v[a].get<double>();
+    return out;
+  }
+
+  // Reports keys that no parameter declares, walking objects and arrays of objects.
+  void unknown_keys(const json& node, const std::string& ptr, const std::string& wall_type = "") {
+    if (!node.is_object()) return;
+    const std::string pat = pattern_of(ptr);
+    for (const auto& [key, child] : node.items()) {
+      const std::string cptr = ptr + "/" + key;
+      const ParamSpec* spec = find_param(pat + "/" + key);
+      if (!spec) { fail(cptr, &child, "unknown key"); continue; }
+      if (!wall_type.empty() && !in_list(spec->applies_to, wall_type)) {
+        fail(cptr, &child, "not used by walls of type '" + wall_type + "' (only: " + spec->applies_to + ")");
+        continue;
+      }
+      if (spec->type == ParamType::Object) unknown_keys(child, cptr);
+      if (spec->type == ParamType::Array && child.is_array())
+        for (std::size_t i = 0; i < child.size(); ++i) {
+          const json& item = child[i];
+          const std::string iptr = cptr + "/" + std::to_string(i);
+          if (!item.is_object()) { fail(iptr, &item, "must be an object"); continue; }
+          std::string t;
+          if (key == "walls" && item.contains("type") && item["type"].is_string()) t = item["type"];
+          unknown_keys(item, iptr, t);
+        }
+    }
+  }
+
+ private:
+  bool in_range(const ParamSpec& s, double x) const {
+    if (!std::isfinite(x)) return false;
+    return (s.min_exclusive ? x > s.min : x >= s.min) && x <= s.max;
+  }
+  bool check(const std::string& ptr, const ParamSpec& s, const json& v) {
+    const std::string range = range_text(s);
+    switch (s.type) {
+      case ParamType::Number:
+        if (!v.is_number()) return fail(ptr, &v, "must be a number"), false;
+        if (!in_range(s, v.get<double>())) return fail(ptr, &v, "out of range " + range + " " + s.unit), false;
+        return true;
+      case ParamType::Integer:
+        if (!v.is_number_integer()) return fail(ptr, &v, "must be an integer"), false;
+        if (!in_range(s, v.get<double>())) return fail(ptr, &v, "out of range " + range), false;
+        return true;
+      case ParamType::Bool:
+        if (!v.is_boolean()) return fail(ptr, &v, "must be true or false"), false;
+        return true;
+      case ParamType::String:
+        if (!v.is_string()) return fail(ptr, &v, "must be a string"), false;
+        if (s.choices && !in_list(s.choices, v.get<std::string>())) return fail(ptr, &v, range), false;
+        return true;
+      case ParamType::Vector:
+        if (!v.is_array() || static_cast<int>(v.size()) != dim_)
+          return fail(ptr, &v, "must be an array of " + std::to_string(dim_) + " numbers (dimension " + std::to_string(dim_) + ")"), false;
+        for (std::size_t a = 0; a < v.size(); ++a)
+          if (!v[a].is_number() || !in_range(s, v[a].get<double>()))
+            return fail(ptr + "/" + std::to_string(a), &v[a], "must be a number in " + range + " " + s.unit), false;
+        return true;
+      case ParamType::BoolVector:
+        if (!v.is_array() || static_cast<int>(v.size()) != dim_)
+          return fail(ptr, &v, "must be an array of " + std::to_string(dim_) + " booleans"), false;
+        for (const auto& b : v)
+          if (!b.is_boolean()) return fail(ptr, &v, "must hold only true/false"), false;
+        return true;
+      case ParamType::Array:
+        if (!v.is_array()) return fail(ptr, &v, "must be an array"), false;
+        return true;
+      case ParamType::Object:
+        if (!v.is_object()) return fail(ptr, &v, "must be an object"), false;
+        return true;
+    }
+    return false;
+  }
+  const json& doc_;
+  int dim_;
+};
+
+Box read_box(Reader& r, const std::string& base) {
+  Box b{r.vec(base + "/min"), r.vec(base + "/max")};
+  return b;
+}
+
+void check_box(Reader& r, const std::string& base, const Box& b, int dim) {
+  if (!r.present(base + "/min") || !r.present(base + "/max")) return;  // already reported as missing
+  for (int a = 0; a < dim; ++a)
+    if (!(b.max[a] > b.min[a]))
+      r.fail(base + "/max/" + std::to_string(a), r.at(base + "/max/" + std::to_string(a)),
+             "must exceed min[" + std::to_string(a) + "] = " + std::to_string(b.min[a]));
+}
+
+}  // namespace
+
+SceneLoad parse_scene(const json& doc) {
+  SceneLoad out;
+  if (!doc.is_object()) {
+    out.violations.push_back({"", doc.dump().substr(0, 80), "a scene must be a JSON object"});
+    return out;
+  }
+  // The dimension decides the length of every vector, so read it first.
+  int dim = 3;
+  if (doc.contains("dimension") && doc["dimension"].is_number_integer()) {
+    const auto d = doc["dimension"].get<long long>();
+    if (d == 2 || d == 3) dim = static_cast<int>(d);
+  }
+  Reader r(doc, dim);
+  r.unknown_keys(doc, "");
+  Scene s;
+  s.name = r.get("/name").is_string() ? r.get("/name").get<std::string>() : "";
+  s.description = r.get("/description").get<std::string>();
+  SolverConfig& c = s.solver;
+  c.dim = static_cast<int>(r.number("/dimension", 3));
+  const json g = r.get("/gravity");
+  if (g.is_array()) c.gravity = r.vec("/gravity");
+  else { c.gravity = Vec3{}; c.gravity[dim - 1] = -9.81; r.norm["gravity"] = dim == 2 ? json{0.0, -9.81} : json{0.0, 0.0, -9.81}; }
+  s.run.end_time = r.number("/end_time", 1);
+  r.get("/output"); r.get("/limits"); r.get("/resolution"); r.get("/fluid"); r.get("/material");
+  r.get("/artificial_viscosity"); r.get("/time_stepping"); r.get("/stability"); r.get("/boundary"); r.get("/metrics");
+  s.run.output_interval = r.number("/output/interval", 0.01);
+  s.run.frame_interval = r.number("/output/frame_interval", 0.05);
+  s.run.max_steps = static_cast<std::int64_t>(r.number("/limits/max_steps", 1e7));
+  s.run.max_wall_seconds = r.number("/limits/max_wall_seconds", 3600);
+  c.dx = r.number("/resolution/dx", 0.01);
+  c.h_factor = r.number("/resolution/h_factor", 1.3);
+  c.rho0 = r.number("/fluid/rho0", 1000);
+  c.gamma = r.number("/fluid/gamma", 7);
+  c.sound_speed_factor = r.number("/fluid/sound_speed_factor", 10);
+  c.reference_depth = r.number("/fluid/reference_depth", 0);
+  c.sound_speed = r.number("/fluid/sound_speed", 0);
+  r.get("/material/model");  // only "newtonian" so far
+  c.material.viscosity = r.number("/material/viscosity", 0);
+  c.art_visc = {r.number("/artificial_viscosity/alpha", 0.01), r.number("/artificial_viscosity/beta", 1.0),
+                r.number("/artificial_viscosity/epsilon", 0.01)};
+  c.cfl = r.number("/time_stepping/cfl", 0.2);
+  c.density_ratio_min = r.number("/stability/density_ratio_min", 0.8);
+  c.density_ratio_max = r.number("/stability/density_ratio_max", 1.25);
+  r.get("/domain");
+  c.domain = read_box(r, "/domain");
+  check_box(r, "/domain", c.domain, dim);
+  const json per = r.get("/domain/periodic");
+  if (per.is_array())
+    for (int a = 0; a < dim; ++a) c.periodic[a] = per[a].get<bool>();
+  s.geometry.boundary_layers = static_cast<int>(r.number("/boundary/layers", 2));
+  s.geometry.boundary_layer_spacing = r.number("/boundary/layer_spacing", 0.5);
+
+  const json blocks = r.get("/fluid_blocks");
+  if (!r.present("/fluid_blocks")) { /* reported as missing */ }
+  if (blocks.is_array() && blocks.empty()) r.fail("/fluid_blocks", r.at("/fluid_blocks"), "needs at least one block");
+  double tallest = 0;
+  for (std::size_t i = 0; blocks.is_array() && i < blocks.size(); ++i) {
+    const std::string base = "/fluid_blocks/" + std::to_string(i);
+    FluidBlock b;
+    b.box = read_box(r, base);
+    check_box(r, base, b.box, dim);
+    b.velocity = r.vec(base + "/velocity");
+    b.hydrostatic = r.get(base + "/hydrostatic").get<bool>();
+    tallest = std::max(tallest, b.box.max[dim - 1] - b.box.min[dim - 1]);
+    s.geometry.blocks.push_back(b);
+  }
+  if (c.reference_depth == 0) c.reference_depth = tallest;
+
+  const json walls = r.get("/walls");
+  for (std::size_t i = 0; walls.is_array() && i < walls.size(); ++i) {
+    const std::string base = "/walls/" + std::to_string(i);
+    if (!walls[i].is_object()) continue;
+    const json type = r.get(base + "/type");
+    if (!type.is_string()) continue;
+    const std::string t = type.get<std::string>();
+    Wall w;
+    w.kind = r.get(base + "/kind").get<std::string>() == "obstacle" ? Kind::Obstacle : Kind::Wall;
+    if (t == "rectangle") {
+      w.type = WallType::Rectangle;
+      w.origin = r.vec(base + "/origin");
+      w.u = r.vec(base + "/u");
+      w.flip = r.get(base + "/flip").get<bool>();
+      if (dim == 3) {
+        if (!r.present(base + "/v")) r.fail(base + "/v", nullptr, "required in 3-D (second edge of the rectangle)");
+        else w.v = r.vec(base + "/v");
+      } else if (r.present(base + "/v")) {
+        r.fail(base + "/v", r.at(base + "/v"), "not used in 2-D (a rectangle is a segment along u)");
+      }
+      const double area = dim == 3 ? norm(cross(w.u, w.v)) : norm(w.u);
+      if (!(area > 0)) r.fail(base + "/u", r.at(base + "/u"), "edges must be non-zero and not parallel");
+    } else {
+      w.type = t == "tank" ? WallType::Tank : WallType::SolidBox;
+      w.box = read_box(r, base);
+      check_box(r, base, w.box, dim);
+      if (t == "tank") w.open_top = r.get(base + "/open_top").get<bool>();
+    }
+    s.geometry.walls.push_back(w);
+  }
+
+  if (r.present("/metrics/front") && r.get("/metrics/front").is_object()) {
+    auto& f = s.metrics.front;
+    f.enabled = true;
+    f.axis = static_cast<int>(r.number("/metrics/front/axis"));
+    f.origin = r.number("/metrics/front/origin");
+    f.scale = r.number("/metrics/front/scale", 1);
+  }
+  if (r.present("/metrics/column_height") && r.get("/metrics/column_height").is_object()) {
+    auto& h = s.metrics.column_height;
+    h.enabled = true;
+    h.axis = static_cast<int>(r.number("/metrics/column_height/axis"));
+    h.at = r.number("/metrics/column_height/at");
+    h.band = r.number("/metrics/column_height/band", 1);
+    h.base = r.number("/metrics/column_height/base");
+    h.scale = r.number("/metrics/column_height/scale", 1);
+  }
+
+  // Cross-field consistency, only once each field is valid on its own.
+  if (r.errors.empty()) {
+    if (c.density_ratio_min >= c.density_ratio_max)
+      r.fail("/stability/density_ratio_min", r.at("/stability/density_ratio_min"), "must be below density_ratio_max");
+    for (int a = 0; a < dim; ++a)
+      if (c.periodic[a] && c.domain.max[a] - c.domain.min[a] < 3 * 2 * c.h())
+        r.fail("/domain/periodic/" + std::to_string(a), r.at("/domain/periodic"),
+               "periodic axis spans " + std::to_string(c.domain.max[a] - c.domain.min[a]) +
+                   " m, needs at least 3 kernel supports (6h = " + std::to_string(6 * c.h()) + " m)");
+    if (c.sound_speed == 0 && !(c.c0() > 0))
+      r.fail("/fluid/sound_speed", nullptr, "c0 = factor*sqrt(2 g H) is 0 (no gravity or depth): give sound_speed");
+    for (std::size_t i = 0; i < s.geometry.blocks.size(); ++i) {
+      const Box& b = s.geometry.blocks[i].box;
+      for (int a = 0; a < dim; ++a)
+        if (b.min[a] < c.domain.min[a] || b.max[a] > c.domain.max[a])
+          r.fail("/fluid_blocks/" + std::to_string(i), nullptr, "block lies (partly) outside the domain box");
+    }
+    if (s.run.output_interval > s.run.end_time)
+      r.fail("/output/interval", r.at("/output/interval"), "longer than end_time");
+  }
+
+  out.violations = std::move(r.errors);
+  out.normalised = std::move(r.norm);
+  if (out.violations.empty()) out.scene = std::move(s);
+  return out;
+}
+
+SceneLoad parse_scene_text(const std::string& text) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    SceneLoad out;
+    out.violations.push_back({"", "", std::string("malformed JSON: ") + e.what()});
+    return out;
+  }
+  return parse_scene(doc);
+}
+
+SceneLoad load_scene_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) {
+    SceneLoad out;
+    out.violations.push_back({"", "", "cannot read scene file " + file.string()});
+    return out;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_scene_text(ss.str());
+}
+
+std::string format_violations(const std::vector<Violation>& v) {
+  std::ostringstream s;
+  for (const auto& e : v) {
+    s << (e.pointer.empty() ? "(document)" : e.pointer) << ": " << e.message;
+    if (!e.value.empty()) s << " (got " << e.value << ")";
+    s << "\n";
+  }
+  return s.str();
+}
+
+std::string describe_scene(const Scene& s) {
+  const auto n = count_particles(s.solver, s.geometry);
+  const auto& c = s.solver;
+  const double dt = c.cfl * c.h() / c.c0();  // at rest the Courant limit governs
+  std::ostringstream o;
+  o.precision(4);
+  o << "Scene '" << s.name << "' (" << c.dim << "-D): " << n.fluid << " fluid and " << n.boundary
+    << " boundary particles at dx = " << c.dx << " m, h = " << c.h() << " m (h/dx = " << c.h_factor
+    << "); c0 = " << c.c0() << " m/s, first time step about " << dt << " s (Courant limit, C = " << c.cfl
+    << "), so reaching " << s.run.end_time << " s takes at least " << static_cast<long long>(s.run.end_time / dt)
+    << " steps if the flow stays slow; material " << (c.material.viscosity > 0 ? "newtonian, mu = " : "inviscid")
+    << (c.material.viscosity > 0 ? std::to_string(c.material.viscosity) + " Pa s" : std::string()) << ".";
+  return o.str();
+}
+
+}  // namespace snowsph

@@ -1,0 +1,277 @@
+#include "snowsph/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "snowsph/physics.hpp"
+
+namespace snowsph {
+
+std::string Diagnostic::message() const {
+  std::ostringstream s;
+  s << quantity << " = " << value << " violates " << limit << " at step " << step << ", t = " << time << " s";
+  if (particle >= 0) s << ", particle " << particle;
+  return s.str();
+}
+
+namespace {
+constexpr int kReorderInterval = 25;  // steps between renumberings along the cell order
+
+template <class T>
+void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
+  scratch.resize(a.size());
+  for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = a[order[k]];
+  a.swap(scratch);
+}
+}  // namespace
+
+Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
+    : cfg_(cfg),
+      kernel_(cfg.h(), cfg.dim),
+      search_(2.0 * cfg.h(), cfg.domain, cfg.periodic, cfg.dim),
+      P_(std::move(initial)),
+      threads_(std::max(1, threads)),
+      B_(cfg.tait_B()),
+      c0_(cfg.c0()) {
+  if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
+  n_fluid_ = P_.count(Kind::Fluid);
+  dt_stats_.min = std::numeric_limits<double>::infinity();
+  for (auto& x : P_.x) x = search_.wrap(x);
+  reorder_by_cell();
+}
+
+void Simulation::reorder_by_cell() {
+  search_.update(P_.x);
+  const auto order = search_.cell_order();  // copy: update() below would overwrite it
+  std::vector<Vec3> sv;
+  std::vector<double> sd;
+  std::vector<Kind> sk;
+  std::vector<std::uint32_t> su;
+  permute(P_.x, order, sv);
+  permute(P_.v, order, sv);
+  permute(P_.rho, order, sd);
+  permute(P_.mass, order, sd);
+  permute(P_.kind, order, sk);
+  permute(P_.id, order, su);
+  passive_.resize(P_.size());
+  for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;
+}
+
+double Simulation::mean_neighbors() const {
+  if (nl_.offset.size() != P_.size() + 1 || n_fluid_ == 0) return 0;
+  std::size_t s = 0;
+  for (std::size_t i = 0; i < P_.size(); ++i)
+    if (P_.is_fluid(i)) s += nl_.count(i);
+  return static_cast<double>(s) / static_cast<double>(n_fluid_);
+}
+
+// Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
+void Simulation::evaluate() {
+  const std::size_t n = P_.size();
+  search_.update(P_.x);
+  search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
+  p_.resize(n); drho_.resize(n); acc_.resize(n);
+  const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
+  const double mu = cfg_.material.viscosity;
+  const bool viscous = mu > 0;
+  if (viscous) tau_.resize(n);
+  const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
+  const bool periodic = search_.any_periodic();
+  const int dim = cfg_.dim;
+
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
+    const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
+    p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
+  }
+
+  // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    double drho = 0;
+    double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    const Vec3 xi = x[i], vi = v[i];
+    for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl_.index[k];
+      const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
+      const double rij = std::sqrt(dot(d, d));
+      const Vec3 gw = kernel_.F(rij) * d;  // grad_i W_ij
+      const Vec3 vij = vi - v[j];
+      drho += m[j] * dot(vij, gw);
+      if (viscous) {
+        const double vol = m[j] / rho[j];
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vij[a] * gw[b];
+      }
+    }
+    drho_[i] = drho;
+    if (viscous) tau_[i] = physics::deviatoric_strain_rate(G, dim).scaled(mu);
+  }
+
+  // Pass 2: momentum for fluid particles; boundary particles stay fixed.
+  const auto& av = cfg_.art_visc;
+  const Vec3 g = cfg_.gravity;
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
+    const Vec3 xi = x[i], vi = v[i];
+    const double pi_r2 = p_[i] / (rho[i] * rho[i]);
+    Vec3 a{};
+    Sym3 ti;
+    if (viscous) ti = tau_[i].scaled(1.0 / (rho[i] * rho[i]));
+    for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl_.index[k];
+      const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
+      const double r2 = dot(d, d);
+      const Vec3 gw = kernel_.F(std::sqrt(r2)) * d;
+      const double rhoj = P_.is_fluid(j) ? rho[j] : std::max(rho[j], rho0);
+      const double pj_r2 = p_[j] / (rhoj * rhoj);
+      const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
+                                                          av.alpha, av.beta, av.epsilon);
+      a -= (m[j] * (pi_r2 + pj_r2 + pi_ij)) * gw;
+      if (viscous) {
+        const Sym3& tj = tau_[j];
+        const double s = 1.0 / (rhoj * rhoj);
+        const Sym3 sum{ti.xx + tj.xx * s, ti.yy + tj.yy * s, ti.zz + tj.zz * s,
+                       ti.xy + tj.xy * s, ti.xz + tj.xz * s, ti.yz + tj.yz * s};
+        a += m[j] * sum.apply(gw);
+      }
+    }
+    acc_[i] = a + g;
+  }
+}
+
+bool Simulation::step() {
+  if (diag_) return false;
+  if (steps_ % kReorderInterval == 0) reorder_by_cell();
+  const std::size_t n = P_.size();
+  evaluate();
+
+  // Time step from the rates at t^n.
+  double vmax = 0, amax = 0;
+#pragma omp parallel for num_threads(threads_) reduction(max : vmax, amax)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!P_.is_fluid(i)) continue;
+    vmax = std::max(vmax, norm(P_.v[i]));
+    amax = std::max(amax, norm(acc_[i]));
+  }
+  const double h = kernel_.h();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nu = cfg_.material.viscosity / cfg_.rho0;
+  const double limits[3] = {h / (c0_ + vmax), amax > 0 ? std::sqrt(h / amax) : inf,
+                            nu > 0 ? 0.125 * h * h / nu : inf};
+  const int which = static_cast<int>(std::min_element(limits, limits + 3) - limits);
+  const double dt = cfg_.cfl * limits[which];
+  if (!(dt > 1e-12 * std::max(1.0, t_)) || !std::isfinite(dt)) {
+    diag_ = Diagnostic{steps_, t_, -1, "time_step", dt, "dt > 1e-12 s (time step collapsed)"};
+    return false;
+  }
+
+  // Predictor (eq 36-37): half step with the rates at t^n.
+  x0_ = P_.x; v0_ = P_.v; rho0_ = P_.rho;
+  const double hdt = 0.5 * dt;
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    P_.rho[i] = rho0_[i] + hdt * drho_[i];
+    if (!P_.is_fluid(i)) continue;
+    P_.x[i] = search_.wrap(x0_[i] + hdt * v0_[i]);
+    P_.v[i] = v0_[i] + hdt * acc_[i];
+  }
+  evaluate();
+  // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double rho_half = rho0_[i] + hdt * drho_[i];
+    P_.rho[i] = 2.0 * rho_half - rho0_[i];
+    if (!P_.is_fluid(i)) {
+      P_.rho[i] = std::max(P_.rho[i], cfg_.rho0);  // walls never pull (see evaluate())
+      continue;
+    }
+    const Vec3 v_half = v0_[i] + hdt * acc_[i];
+    const Vec3 x_half = x0_[i] + hdt * v_half;
+    P_.v[i] = 2.0 * v_half - v0_[i];
+    P_.x[i] = search_.wrap(2.0 * x_half - x0_[i]);
+  }
+
+  const double t_new = t_ + dt;
+  if (!check(steps_ + 1, t_new)) {
+    // Roll back so that only finite, in-bounds states are ever visible.
+    P_.x = x0_; P_.v = v0_; P_.rho = rho0_;
+    return false;
+  }
+  t_ = t_new;
+  ++steps_;
+  last_dt_ = dt;
+  dt_stats_.min = std::min(dt_stats_.min, dt);
+  dt_stats_.max = std::max(dt_stats_.max, dt);
+  dt_stats_.sum += dt;
+  ++dt_stats_.governed[which];
+  return true;
+}
+
+bool Simulation::check(std::int64_t step, double t) {
+  const std::size_t n = P_.size();
+  const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
+  const Box& D = cfg_.domain;
+  std::size_t bad = n;
+  int what = 0;
+#pragma omp parallel for num_threads(threads_) reduction(min : bad)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); continue; }
+    if (!P_.is_fluid(i)) continue;
+    const double q = P_.rho[i] / cfg_.rho0;
+    const Vec3& x = P_.x[i];
+    const bool inside = x.x >= D.min.x && x.x <= D.max.x && x.y >= D.min.y && x.y <= D.max.y &&
+                        (cfg_.dim == 2 || (x.z >= D.min.z && x.z <= D.max.z));
+    if (!isfinite(P_.v[i]) || !isfinite(x) || !(q >= lo && q <= hi) || !inside) bad = std::min(bad, i);
+  }
+  if (bad == n) return true;
+  // Describe the first offending particle (lowest index: the same whatever the thread count).
+  const std::size_t i = bad;
+  Diagnostic d{step, t, static_cast<std::int64_t>(P_.id[i]), "", 0, ""};
+  const double q = P_.rho[i] / cfg_.rho0;
+  if (!std::isfinite(P_.rho[i])) { d.quantity = "density"; d.value = P_.rho[i]; d.limit = "finite"; }
+  else if (!isfinite(P_.v[i])) { d.quantity = "velocity"; d.value = norm(P_.v[i]); d.limit = "finite"; }
+  else if (!isfinite(P_.x[i])) { d.quantity = "position"; d.value = norm(P_.x[i]); d.limit = "finite"; }
+  else if (!(q >= lo && q <= hi)) {
+    d.quantity = "density_ratio"; d.value = q;
+    d.limit = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  } else {
+    d.quantity = "position"; d.value = norm(P_.x[i]); d.limit = "inside the domain box (particle escaped)";
+  }
+  (void)what;
+  diag_ = d;
+  return false;
+}
+
+double Simulation::kinetic_energy() const {
+  double e = 0;
+  for (std::size_t i = 0; i < P_.size(); ++i)
+    if (P_.is_fluid(i)) e += 0.5 * P_.mass[i] * dot(P_.v[i], P_.v[i]);
+  return e;
+}
+double Simulation::max_speed() const {
+  double s = 0;
+  for (std::size_t i = 0; i < P_.size(); ++i)
+    if (P_.is_fluid(i)) s = std::max(s, norm(P_.v[i]));
+  return s;
+}
+std::pair<double, double> Simulation::density_ratio_range() const {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::size_t i = 0; i < P_.size(); ++i)
+    if (P_.is_fluid(i)) { lo = std::min(lo, P_.rho[i] / cfg_.rho0); hi = std::max(hi, P_.rho[i] / cfg_.rho0); }
+  if (lo > hi) lo = hi = 1.0;
+  return {lo, hi};
+}
+double Simulation::total_mass() const {
+  double s = 0;
+  for (std::size_t i = 0; i < P_.size(); ++i)
+    if (P_.is_fluid(i)) s += P_.mass[i];
+  return s;
+}
+
+}  // namespace snowsph

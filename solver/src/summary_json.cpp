@@ -1,0 +1,58 @@
+#include "snowsph/summary_json.hpp"
+
+#include <fstream>
+#include <stdexcept>
+
+namespace snowsph {
+
+nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) {
+  using nlohmann::json;
+  const auto& c = scene.solver;
+  json metrics = json::object();
+  for (const auto& [k, v] : r.final_metrics) metrics[k] = v;
+  json diag = nullptr;
+  if (r.diagnostic)
+    diag = {{"step", r.diagnostic->step}, {"time_s", r.diagnostic->time}, {"particle", r.diagnostic->particle},
+            {"quantity", r.diagnostic->quantity}, {"value", r.diagnostic->value}, {"limit", r.diagnostic->limit},
+            {"message", r.diagnostic->message()}};
+  else if (!r.limit_message.empty())
+    diag = {{"message", r.limit_message}};
+  const double mean_dt = r.steps > 0 ? r.dt.sum / static_cast<double>(r.steps) : 0.0;
+  const double fluid_rate = r.wall_seconds > 0 ? r.fluid_particles * static_cast<double>(r.steps) / r.wall_seconds : 0;
+  return {
+      {"scene", scene.name},
+      {"dimension", c.dim},
+      {"status", to_string(r.status)},
+      {"diagnostic", diag},
+      {"particles", {{"fluid", r.fluid_particles}, {"boundary", r.boundary_particles}}},
+      {"steps", r.steps},
+      {"simulated_time_s", r.sim_time},
+      {"end_time_s", scene.run.end_time},
+      {"wall_seconds", r.wall_seconds},
+      {"threads", threads},
+      {"particle_steps_per_second", r.particle_steps_per_second},
+      {"fluid_particle_steps_per_second", fluid_rate},
+      {"mean_neighbors_per_fluid_particle", r.mean_neighbors},
+      {"time_step", {{"min_s", r.steps ? r.dt.min : 0.0}, {"max_s", r.dt.max}, {"mean_s", mean_dt},
+                     {"governed_by", {{"courant", r.dt.governed[0]}, {"force", r.dt.governed[1]},
+                                      {"viscous", r.dt.governed[2]}}}}},
+      {"mass", {{"initial_kg", r.initial_mass}, {"final_kg", r.final_mass}}},
+      {"solver", {{"integrator", "predictor_corrector"}, {"kernel", "cubic_spline"}, {"dx_m", c.dx},
+                  {"h_m", c.h()}, {"c0_m_s", c.c0()}, {"material", "newtonian"},
+                  {"viscosity_Pa_s", c.material.viscosity}, {"boundary", "dynamic"}}},
+      {"metrics", metrics},
+  };
+}
+
+void write_json_file(const std::filesystem::path& file, const nlohmann::json& j) {
+  const auto tmp = std::filesystem::path(file.string() + ".tmp");
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out << j.dump(2) << "\n";
+    if (!out) throw std::runtime_error("write failed: " + tmp.string());
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+}  // namespace snowsph

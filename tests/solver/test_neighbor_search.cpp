@@ -1,0 +1,142 @@
+// Neighbour search against brute force: random sets, degenerate sets (one cell, points on cell faces, empty),
+// periodic wrap, and independence of the thread count.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "snowsph/neighbor_search.hpp"
+
+using namespace snowsph;
+
+namespace {
+
+std::vector<std::vector<std::uint32_t>> brute_force(const std::vector<Vec3>& p, double r, const NeighborhoodSearch& ns) {
+  std::vector<std::vector<std::uint32_t>> out(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (i == j) continue;
+      const Vec3 d = ns.displacement(p[i], p[j]);
+      if (dot(d, d) < r * r) out[i].push_back(static_cast<std::uint32_t>(j));
+    }
+  return out;
+}
+
+void expect_same(const std::vector<Vec3>& p, double r, const Box& box, std::array<bool, 3> per, int dim, int threads) {
+  NeighborhoodSearch ns(r, box, per, dim);
+  ns.update(p);
+  NeighborList nl;
+  ns.find_neighbors(p, nl, threads);
+  const auto ref = brute_force(p, r, ns);
+  ASSERT_EQ(nl.offset.size(), p.size() + 1);
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    std::vector<std::uint32_t> got(nl.index.begin() + nl.offset[i], nl.index.begin() + nl.offset[i + 1]);
+    std::sort(got.begin(), got.end());
+    ASSERT_EQ(got, ref[i]) << "point " << i;
+    total += got.size();
+  }
+  EXPECT_EQ(total, nl.total());
+}
+
+std::vector<Vec3> random_points(std::size_t n, const Box& b, int dim, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<Vec3> p(n);
+  for (auto& x : p)
+    for (int a = 0; a < dim; ++a) x[a] = std::uniform_real_distribution<double>(b.min[a], b.max[a])(rng);
+  return p;
+}
+
+}  // namespace
+
+TEST(NeighborSearch, RandomMatchesBruteForce) {
+  const Box box{{0, 0, 0}, {1, 0.7, 0.5}};
+  for (int dim : {2, 3})
+    for (unsigned seed : {1u, 2u, 3u}) expect_same(random_points(dim == 2 ? 1500 : 2500, box, dim, seed), 0.07, box, {false, false, false}, dim, 2);
+}
+
+TEST(NeighborSearch, PeriodicWrapMatchesBruteForce) {
+  const Box box{{-0.5, 0, 0}, {0.5, 1, 0.4}};
+  for (int dim : {2, 3}) {
+    auto p = random_points(1200, box, dim, 7);
+    expect_same(p, 0.1, box, {true, false, false}, dim, 2);
+    expect_same(p, 0.1, box, {true, true, dim == 3}, dim, 1);
+  }
+}
+
+TEST(NeighborSearch, AllInOneCell) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  auto p = random_points(200, Box{{0.5, 0.5, 0.5}, {0.52, 0.52, 0.52}}, 3, 4);
+  p.push_back({0.51, 0.51, 0.51});
+  p.push_back({0.51, 0.51, 0.51});  // two coincident points are neighbours of each other
+  expect_same(p, 0.1, box, {false, false, false}, 3, 2);
+}
+
+TEST(NeighborSearch, PointsOnCellFacesAndOutsideDomain) {
+  // A lattice whose spacing equals the cell size puts every point on a cell face; pairs at exactly the radius
+  // are not neighbours (strict <), pairs just inside are.
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  std::vector<Vec3> p;
+  for (int i = 0; i <= 10; ++i)
+    for (int j = 0; j <= 10; ++j) p.push_back({i * 0.1, j * 0.1, 0.0});
+  p.push_back({1.3, 0.5, 0.0});   // outside the grid: binned into an edge cell, still found
+  p.push_back({1.35, 0.5, 0.0});
+  p.push_back({-0.2, -0.2, 0.0});
+  expect_same(p, 0.1, box, {false, false, false}, 2, 2);
+  expect_same(p, 0.1000001, box, {false, false, false}, 2, 2);
+}
+
+TEST(NeighborSearch, Empty) {
+  NeighborhoodSearch ns(0.1, {{0, 0, 0}, {1, 1, 1}}, {false, false, false}, 3);
+  std::vector<Vec3> p;
+  ns.update(p);
+  NeighborList nl;
+  ns.find_neighbors(p, nl, 2);
+  EXPECT_EQ(nl.offset.size(), 1u);
+  EXPECT_EQ(nl.total(), 0u);
+}
+
+TEST(NeighborSearch, SameListForAnyThreadCount) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const auto p = random_points(3000, box, 3, 11);
+  NeighborhoodSearch ns(0.08, box, {false, false, false}, 3);
+  ns.update(p);
+  NeighborList a, b;
+  ns.find_neighbors(p, a, 1);
+  ns.find_neighbors(p, b, 2);
+  EXPECT_EQ(a.offset, b.offset);
+  EXPECT_EQ(a.index, b.index);
+}
+
+TEST(NeighborSearch, CellOrderIsAPermutationGroupingCells) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const auto p = random_points(500, box, 3, 5);
+  NeighborhoodSearch ns(0.2, box, {false, false, false}, 3);
+  ns.update(p);
+  auto order = ns.cell_order();
+  std::sort(order.begin(), order.end());
+  for (std::uint32_t k = 0; k < order.size(); ++k) ASSERT_EQ(order[k], k);
+}
+
+TEST(NeighborSearch, PassivePairsSkipped) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const auto p = random_points(400, box, 3, 9);
+  std::vector<std::uint8_t> passive(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) passive[i] = i % 2;
+  NeighborhoodSearch ns(0.15, box, {false, false, false}, 3);
+  ns.update(p);
+  NeighborList nl;
+  ns.find_neighbors(p, nl, 2, nullptr, &passive);
+  const auto ref = brute_force(p, 0.15, ns);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    std::vector<std::uint32_t> want;
+    for (auto j : ref[i]) if (!(passive[i] && passive[j])) want.push_back(j);
+    std::vector<std::uint32_t> got(nl.index.begin() + nl.offset[i], nl.index.begin() + nl.offset[i + 1]);
+    std::sort(got.begin(), got.end());
+    ASSERT_EQ(got, want);
+  }
+}
+
+TEST(NeighborSearch, RejectsTooShortPeriodicAxis) {
+  EXPECT_THROW(NeighborhoodSearch(0.4, {{0, 0, 0}, {1, 1, 1}}, {true, false, false}, 3), std::invalid_argument);
+}

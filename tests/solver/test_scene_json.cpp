@@ -1,0 +1,108 @@
+// Scene validation: every violation reported at once with its JSON pointer; shipped scenes are valid;
+// defaults are filled in; the parameter docs are generated from the same table.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "snowsph/params.hpp"
+#include "snowsph/scene_json.hpp"
+
+using namespace snowsph;
+using nlohmann::json;
+
+namespace {
+json minimal() {
+  return json::parse(R"({"name": "t", "dimension": 2, "end_time": 0.1, "resolution": {"dx": 0.01},
+    "domain": {"min": [0, 0], "max": [1, 1]}, "fluid_blocks": [{"min": [0.1, 0.1], "max": [0.3, 0.3]}]})");
+}
+bool has(const SceneLoad& l, const std::string& ptr, const std::string& words = "") {
+  for (const auto& v : l.violations)
+    if (v.pointer == ptr && v.message.find(words) != std::string::npos) return true;
+  return false;
+}
+}  // namespace
+
+TEST(SceneJson, MinimalSceneIsValidWithDefaults) {
+  const auto l = parse_scene(minimal());
+  ASSERT_TRUE(l.ok()) << format_violations(l.violations);
+  EXPECT_DOUBLE_EQ(l.scene->solver.h_factor, 1.3);
+  EXPECT_DOUBLE_EQ(l.scene->solver.cfl, 0.2);
+  EXPECT_DOUBLE_EQ(l.scene->solver.gravity.y, -9.81);
+  EXPECT_DOUBLE_EQ(l.scene->solver.reference_depth, 0.2);  // tallest block
+  EXPECT_EQ(l.normalised["resolution"]["h_factor"], 1.3);
+  EXPECT_EQ(l.normalised["artificial_viscosity"]["alpha"], 0.01);
+  EXPECT_TRUE(l.scene->geometry.walls.empty());
+}
+
+TEST(SceneJson, AllViolationsAtOnceWithPointers) {
+  json s = minimal();
+  s["resolution"]["h_factor"] = 7.0;            // out of range
+  s["resolution"]["dxx"] = 1;                   // unknown key
+  s.erase("end_time");                          // missing required
+  s["fluid"]["rho0"] = "heavy";                 // wrong type
+  s["walls"] = json::array({{{"type", "tank"}, {"min", {0, 0}}, {"max", {1, 1}}, {"u", {1, 0}}},
+                            {{"type", "sphere"}}});
+  s["domain"]["max"] = {1, 1, 1};               // wrong length for 2-D
+  const auto l = parse_scene(s);
+  EXPECT_FALSE(l.ok());
+  EXPECT_TRUE(has(l, "/resolution/h_factor", "[1, 2.5]"));
+  EXPECT_TRUE(has(l, "/resolution/dxx", "unknown key"));
+  EXPECT_TRUE(has(l, "/end_time", "missing"));
+  EXPECT_TRUE(has(l, "/fluid/rho0", "number"));
+  EXPECT_TRUE(has(l, "/walls/0/u", "not used by walls of type 'tank'"));
+  EXPECT_TRUE(has(l, "/walls/1/type", "one of: tank, solid_box, rectangle"));
+  EXPECT_TRUE(has(l, "/domain/max", "2 numbers"));
+  EXPECT_GE(l.violations.size(), 7u);
+  for (const auto& v : l.violations) EXPECT_FALSE(v.message.empty());
+}
+
+TEST(SceneJson, CrossFieldChecks) {
+  json s = minimal();
+  s["fluid_blocks"][0]["max"] = {0.05, 0.3};   // max < min
+  s["domain"]["periodic"] = {true, false};
+  s["domain"]["max"] = {0.05, 1};               // too short to be periodic, and block outside
+  auto l = parse_scene(s);
+  EXPECT_TRUE(has(l, "/fluid_blocks/0/max/0", "must exceed"));
+  s = minimal();
+  s["domain"]["periodic"] = {true, false};
+  s["domain"]["max"] = {0.05, 1};
+  s["fluid_blocks"][0] = {{"min", {0.0, 0.1}}, {"max", {0.04, 0.3}}};
+  l = parse_scene(s);
+  EXPECT_TRUE(has(l, "/domain/periodic/0", "6h"));
+}
+
+TEST(SceneJson, MalformedJson) {
+  const auto l = parse_scene_text("{\"name\": ");
+  ASSERT_EQ(l.violations.size(), 1u);
+  EXPECT_NE(l.violations[0].message.find("malformed JSON"), std::string::npos);
+}
+
+TEST(SceneJson, ShippedScenesAreValid) {
+  for (const char* f : {"still-water-2d.json", "still-water-3d.json", "dambreak-2d.json", "dambreak-3d.json"}) {
+    const auto l = load_scene_file(std::string(SNOWSPH_SCENES) + "/" + f);
+    EXPECT_TRUE(l.ok()) << f << ":\n" << format_violations(l.violations);
+    if (l.ok()) {
+      EXPECT_NE(describe_scene(*l.scene).find("fluid and"), std::string::npos);
+    }
+  }
+}
+
+TEST(SceneJson, DocsAreGeneratedFromTheParameterTable) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/../docs/scene-format.md");
+  ASSERT_TRUE(f) << "docs/scene-format.md missing";
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find(params_markdown()), std::string::npos)
+      << "docs/scene-format.md is out of date: regenerate the table with `snowsph params --markdown`";
+}
+
+TEST(SceneJson, EveryParameterHasUnitOrTypeAndDescription) {
+  for (const auto& p : scene_params()) {
+    EXPECT_NE(std::string(p.description), "") << p.pointer;
+    EXPECT_EQ(std::string(p.pointer).front(), '/');
+    if (p.default_json) {
+      EXPECT_TRUE(json::accept(p.default_json)) << p.pointer;
+    }
+  }
+}
