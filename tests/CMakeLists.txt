@@ -6,8 +6,21 @@ add_executable(test_solver
   solver/test_kernel.cpp
   solver/test_neighbor_search.cpp
   solver/test_scene_json.cpp
+  solver/test_wcsph.cpp
+  solver/test_outputs.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                                SNOWSPH_SCENES="${PROJECT_SOURCE_DIR}/scenes")
 gtest_discover_tests(test_solver DISCOVERY_TIMEOUT 60)
+
+# Store tests (SQLite only; no solver, no HTTP).
+add_executable(test_store store/test_store.cpp store/test_store_support.cpp)
+target_link_libraries(test_store PRIVATE snowsph_store GTest::gtest_main)
+gtest_discover_tests(test_store DISCOVERY_TIMEOUT 60)
+
+# The command line: exit codes for good and bad scenes.
+add_test(NAME cli.check_valid_scene COMMAND snowsph check ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json)
+add_test(NAME cli.check_invalid_scene_exits_2
+         COMMAND sh -c "echo '{\"dimension\": 4}' > bad.json; $<TARGET_FILE:snowsph> check bad.json; test $? -eq 2")
+add_test(NAME cli.run_usage_error_exits_2 COMMAND sh -c "$<TARGET_FILE:snowsph> run; test $? -eq 2")

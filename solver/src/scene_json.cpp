@@ -206,6 +206,8 @@ SceneLoad parse_scene(const json& doc) {
   c.material.viscosity = r.number("/material/viscosity", 0);
   c.art_visc = {r.number("/artificial_viscosity/alpha", 0.01), r.number("/artificial_viscosity/beta", 1.0),
                 r.number("/artificial_viscosity/epsilon", 0.01)};
+  r.get("/density_diffusion");
+  c.density_diffusion.delta = r.number("/density_diffusion/delta", 0);
   c.cfl = r.number("/time_stepping/cfl", 0.2);
   c.density_ratio_min = r.number("/stability/density_ratio_min", 0.8);
   c.density_ratio_max = r.number("/stability/density_ratio_max", 1.25);

@@ -18,7 +18,8 @@ std::string Diagnostic::message() const {
 }
 
 namespace {
-constexpr int kReorderInterval = 25;  // steps between renumberings along the cell order
+constexpr int kReorderInterval = 25;   // least steps between renumberings along the cell order
+constexpr double kSkinFraction = 0.1;  // Verlet skin as a fraction of the support 2h
 
 template <class T>
 void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
@@ -31,7 +32,7 @@ void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::ve
 Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
     : cfg_(cfg),
       kernel_(cfg.h(), cfg.dim),
-      search_(2.0 * cfg.h(), cfg.domain, cfg.periodic, cfg.dim),
+      search_(2.0 * cfg.h() * (1.0 + kSkinFraction), cfg.domain, cfg.periodic, cfg.dim),
       P_(std::move(initial)),
       threads_(std::max(1, threads)),
       B_(cfg.tait_B()),
@@ -39,8 +40,32 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
   n_fluid_ = P_.count(Kind::Fluid);
   dt_stats_.min = std::numeric_limits<double>::infinity();
+  skin_ = 2.0 * cfg.h() * kSkinFraction;
   for (auto& x : P_.x) x = search_.wrap(x);
-  reorder_by_cell();
+  update_neighbors(true, true);
+}
+
+void Simulation::update_neighbors(bool allow_reorder, bool force) {
+  const std::size_t n = P_.size();
+  if (!force && x_built_.size() == n) {
+    double dmax2 = 0;
+    const double lim2 = 0.25 * skin_ * skin_;
+#pragma omp parallel for num_threads(threads_) reduction(max : dmax2)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!P_.is_fluid(i)) continue;
+      const Vec3 d = search_.displacement(P_.x[i], x_built_[i]);
+      dmax2 = std::max(dmax2, dot(d, d));
+    }
+    if (dmax2 <= lim2) return;
+  }
+  if (allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval) {
+    reorder_by_cell();
+    last_reorder_step_ = steps_;
+  }
+  search_.update(P_.x);
+  search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
+  x_built_ = P_.x;
+  ++list_builds_;
 }
 
 void Simulation::reorder_by_cell() {
@@ -63,16 +88,19 @@ void Simulation::reorder_by_cell() {
 double Simulation::mean_neighbors() const {
   if (nl_.offset.size() != P_.size() + 1 || n_fluid_ == 0) return 0;
   std::size_t s = 0;
+  const double r2 = 4.0 * kernel_.h() * kernel_.h();
   for (std::size_t i = 0; i < P_.size(); ++i)
-    if (P_.is_fluid(i)) s += nl_.count(i);
+    if (P_.is_fluid(i))
+      for (auto k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+        const Vec3 d = search_.displacement(P_.x[i], P_.x[nl_.index[k]]);
+        s += dot(d, d) < r2;
+      }
   return static_cast<double>(s) / static_cast<double>(n_fluid_);
 }
 
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
 void Simulation::evaluate() {
   const std::size_t n = P_.size();
-  search_.update(P_.x);
-  search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
   p_.resize(n); drho_.resize(n); acc_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
   const double mu = cfg_.material.viscosity;
@@ -81,6 +109,12 @@ void Simulation::evaluate() {
   const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
   const bool periodic = search_.any_periodic();
   const int dim = cfg_.dim;
+  const double delta = cfg_.density_diffusion.delta;
+  const double dd_coef = 2.0 * delta * h * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
+  const double eta2 = 0.01 * h * h;
+  const double g_mag = cfg_.g_magnitude();
+  const Vec3 up = g_mag > 0 ? cfg_.gravity * (-1.0 / g_mag) : Vec3{};
+  const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);  // linearised hydrostatic density difference per m
 
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -92,23 +126,30 @@ void Simulation::evaluate() {
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    double drho = 0;
+    double drho = 0, diffusion = 0;
     double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     const Vec3 xi = x[i], vi = v[i];
+    const bool fluid_i = P_.is_fluid(i);
     for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
       const std::uint32_t j = nl_.index[k];
       const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
-      const double rij = std::sqrt(dot(d, d));
-      const Vec3 gw = kernel_.F(rij) * d;  // grad_i W_ij
+      const double r2 = dot(d, d);
+      const double Fij = kernel_.F(std::sqrt(r2));
+      const Vec3 gw = Fij * d;  // grad_i W_ij
       const Vec3 vij = vi - v[j];
       drho += m[j] * dot(vij, gw);
+      if (delta > 0 && fluid_i && P_.is_fluid(j)) {
+        // psi_ij . grad_i W_ij with psi_ij = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2): fluid pairs only.
+        const double drho_dyn = (rho[j] - rho[i]) - rhoH_coef * dot(up, d);
+        diffusion -= drho_dyn * Fij * r2 / (r2 + eta2) * (m[j] / rho[j]);
+      }
       if (viscous) {
         const double vol = m[j] / rho[j];
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < 3; ++b) G[a][b] -= vol * vij[a] * gw[b];
       }
     }
-    drho_[i] = drho;
+    drho_[i] = drho + dd_coef * diffusion;
     if (viscous) tau_[i] = physics::deviatoric_strain_rate(G, dim).scaled(mu);
   }
 
@@ -147,7 +188,7 @@ void Simulation::evaluate() {
 
 bool Simulation::step() {
   if (diag_) return false;
-  if (steps_ % kReorderInterval == 0) reorder_by_cell();
+  update_neighbors(true);
   const std::size_t n = P_.size();
   evaluate();
 
@@ -181,6 +222,7 @@ bool Simulation::step() {
     P_.x[i] = search_.wrap(x0_[i] + hdt * v0_[i]);
     P_.v[i] = v0_[i] + hdt * acc_[i];
   }
+  update_neighbors(false);
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
 #pragma omp parallel for num_threads(threads_) schedule(static)
@@ -201,6 +243,7 @@ bool Simulation::step() {
   if (!check(steps_ + 1, t_new)) {
     // Roll back so that only finite, in-bounds states are ever visible.
     P_.x = x0_; P_.v = v0_; P_.rho = rho0_;
+    update_neighbors(false, true);  // the list must match the restored state
     return false;
   }
   t_ = t_new;

@@ -17,6 +17,13 @@ struct ArtificialViscosity {
   double epsilon = 0.01;  // singularity guard: mu_ij = h v.r / (r^2 + epsilon h^2), -
 };
 
+// Density diffusion (delta-SPH), Molteni & Colagrossi (2009) with the hydrostatic correction of Fourtakas
+// et al. (2019): damps the acoustic noise of weakly compressible SPH without smearing the hydrostatic density
+// profile. Not part of Abdelrazek et al.'s model; off unless a scene asks for it.
+struct DensityDiffusion {
+  double delta = 0;  // 0 = off; 0.1 is the usual value
+};
+
 enum class MaterialModel { Newtonian };
 
 struct Material {
@@ -36,6 +43,7 @@ struct SolverConfig {
   double sound_speed = 0;          // c0 given directly, m/s; 0 derives it from the factor and H
   Material material;
   ArtificialViscosity art_visc;
+  DensityDiffusion density_diffusion;
   double cfl = 0.2;            // Courant number C in dt = C min(...)
   double density_ratio_min = 0.8;  // stop as unstable when a fluid rho/rho0 leaves [min, max]
   double density_ratio_max = 1.25;

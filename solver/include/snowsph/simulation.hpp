@@ -59,7 +59,8 @@ class Simulation {
   const std::vector<double>& pressure() const { return p_; }
   int threads() const { return threads_; }
   std::size_t fluid_count() const { return n_fluid_; }
-  double mean_neighbors() const;  // over fluid particles, at the last evaluation
+  double mean_neighbors() const;  // over fluid particles within 2h (not counting the list's skin)
+  std::int64_t neighbor_list_builds() const { return list_builds_; }
 
   // Diagnostics over fluid particles.
   double kinetic_energy() const;  // J
@@ -70,6 +71,9 @@ class Simulation {
  private:
   void evaluate();            // rates drho_, acc_ at the current state
   void reorder_by_cell();     // renumbers particles along the grid's cell order
+  // Rebuilds the neighbour list if a particle moved more than half the skin since the last build (or
+  // `force`); renumbers particles first when `allow_reorder` and enough steps have passed.
+  void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
 
   SolverConfig cfg_;
@@ -86,6 +90,12 @@ class Simulation {
   DtStats dt_stats_;
   std::optional<Diagnostic> diag_;
 
+  // Verlet list: pairs closer than 2h + skin, reused until some particle has moved skin/2. Every pair
+  // within 2h is then in the list; the extra ones have W = grad W = 0 and contribute nothing.
+  double skin_;
+  std::vector<Vec3> x_built_;
+  std::int64_t last_reorder_step_ = -1'000'000;
+  std::int64_t list_builds_ = 0;
   std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
   std::vector<double> p_, drho_;
   std::vector<Vec3> acc_;

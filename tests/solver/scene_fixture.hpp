@@ -1,0 +1,56 @@
+// Helpers for physics tests: load a shipped scene, patch it (JSON merge patch), run it.
+#pragma once
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "snowsph/run.hpp"
+#include "snowsph/scene_json.hpp"
+
+namespace snowsph::test {
+
+inline Scene load_scene(const std::string& name, const nlohmann::json& patch = nlohmann::json::object()) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + name);
+  nlohmann::json doc = nlohmann::json::parse(f);
+  doc.merge_patch(patch);
+  const SceneLoad l = parse_scene(doc);
+  if (!l.ok()) throw std::runtime_error(name + ": " + format_violations(l.violations));
+  return *l.scene;
+}
+
+// Reference table from tests/data: rows of numbers after the '#' header and the column-name line.
+inline std::vector<std::pair<double, double>> reference_table(const std::string& file) {
+  std::ifstream f(std::string(SNOWSPH_TEST_DATA) + "/" + file);
+  std::vector<std::pair<double, double>> rows;
+  bool header = false;
+  for (std::string line; std::getline(f, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) { header = true; continue; }
+    std::stringstream s(line);
+    double a, b;
+    char comma;
+    s >> a >> comma >> b;
+    rows.emplace_back(a, b);
+  }
+  return rows;
+}
+
+// Value of series column `name` at time t by linear interpolation.
+inline double series_at(const std::vector<NamedValues>& rows, const std::string& name, double t) {
+  auto col = [&](const NamedValues& r) {
+    for (const auto& [k, v] : r)
+      if (k == name) return v;
+    throw std::runtime_error("no series column " + name);
+  };
+  for (std::size_t k = 0; k + 1 < rows.size(); ++k) {
+    const double t0 = rows[k][0].second, t1 = rows[k + 1][0].second;
+    if (t >= t0 && t <= t1) return col(rows[k]) + (col(rows[k + 1]) - col(rows[k])) * (t - t0) / (t1 - t0);
+  }
+  throw std::runtime_error("time outside the series");
+}
+
+}  // namespace snowsph::test

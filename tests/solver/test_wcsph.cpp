@@ -1,0 +1,173 @@
+// WCSPH core validation with water: still water (hydrostatic pressure), the Martin & Moyce (1952) dam break
+// in 2-D and 3-D, thread-count independence and the unstable-run diagnostics.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "scene_fixture.hpp"
+#include "snowsph/simulation.hpp"
+
+using namespace snowsph;
+using snowsph::test::load_scene;
+using nlohmann::json;
+
+namespace {
+
+struct StillWaterResult { double pressure_l2; double ke_first_quarter, ke_last_quarter; bool crossed; double mass0, mass1; };
+
+// Runs a still-water scene; pressure error over fluid deeper than two particle layers below the initial top.
+StillWaterResult still_water(const std::string& scene_file) {
+  const Scene s = load_scene(scene_file);
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const int up = s.solver.dim - 1;
+  const double H = s.geometry.blocks[0].box.max[up], dx = s.solver.dx, g = s.solver.g_magnitude();
+  const Box tank = s.geometry.walls[0].box;
+  std::vector<double> ke;
+  StillWaterResult r{};
+  r.mass0 = sim.total_mass();
+  double next = 0;
+  while (sim.time() < s.run.end_time) {
+    EXPECT_TRUE(sim.step()) << (sim.diagnostic() ? sim.diagnostic()->message() : "");
+    if (sim.diagnostic()) break;
+    if (sim.time() >= next) { ke.push_back(sim.kinetic_energy()); next += s.run.output_interval; }
+  }
+  const auto& P = sim.particles();
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    if (!P.is_fluid(i)) continue;
+    for (int a = 0; a < s.solver.dim; ++a)  // the first boundary row lies dx/2 outside each wall face
+      if (P.x[i][a] < tank.min[a] - 0.5 * dx || P.x[i][a] > tank.max[a] + 0.5 * dx) r.crossed = true;
+    const double depth = H - P.x[i][up];
+    if (depth < 2 * dx) continue;
+    const double expect = s.solver.rho0 * g * depth;
+    num += std::pow(sim.pressure()[i] - expect, 2);
+    den += expect * expect;
+  }
+  r.pressure_l2 = std::sqrt(num / den);
+  const std::size_t q = ke.size() / 4;
+  for (std::size_t k = 0; k < q; ++k) { r.ke_first_quarter += ke[k] / q; r.ke_last_quarter += ke[ke.size() - 1 - k] / q; }
+  r.mass1 = sim.total_mass();
+  return r;
+}
+
+}  // namespace
+
+TEST(StillWater, Hydrostatic2D) {
+  const auto r = still_water("still-water-2d.json");
+  RecordProperty("pressure_rel_l2", std::to_string(r.pressure_l2));
+  std::printf("still water 2-D: pressure relative L2 error %.4f, KE first/last quarter %.3g / %.3g J\n",
+              r.pressure_l2, r.ke_first_quarter, r.ke_last_quarter);
+  EXPECT_LE(r.pressure_l2, 0.05);
+  EXPECT_FALSE(r.crossed);
+  EXPECT_LT(r.ke_last_quarter, 0.75 * r.ke_first_quarter);
+  EXPECT_EQ(r.mass0, r.mass1);
+}
+
+TEST(StillWater, Hydrostatic3D) {
+  const auto r = still_water("still-water-3d.json");
+  std::printf("still water 3-D: pressure relative L2 error %.4f, KE first/last quarter %.3g / %.3g J\n",
+              r.pressure_l2, r.ke_first_quarter, r.ke_last_quarter);
+  EXPECT_LE(r.pressure_l2, 0.05);
+  EXPECT_FALSE(r.crossed);
+  EXPECT_LT(r.ke_last_quarter, 0.75 * r.ke_first_quarter);
+  EXPECT_EQ(r.mass0, r.mass1);
+}
+
+namespace {
+// RMS of (Z_sph - Z_ref) over the Martin & Moyce front table, for a column of width a.
+double front_rms(const RunResult& res, double a, double g, const char* table = "martin-moyce-1952-front.csv") {
+  double s = 0;
+  const auto ref = snowsph::test::reference_table(table);
+  for (const auto& [T, Z] : ref) {
+    const double t = T / std::sqrt(2 * g / a);
+    const double z = snowsph::test::series_at(res.series, "front_Z", t);
+    s += (z - Z) * (z - Z);
+  }
+  return std::sqrt(s / ref.size());
+}
+}  // namespace
+
+TEST(DamBreak, MartinMoyce2D) {
+  // Test resolution a/dx = 20 (docs/validation.md has the finer levels).
+  const double a = 0.05715;
+  const Scene s = load_scene("dambreak-2d.json", {{"end_time", 0.19}, {"resolution", {{"dx", a / 20}}}});
+  RunOptions opt;
+  opt.threads = 2;
+  const RunResult res = run_scene(s, opt);
+  ASSERT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
+  const double rms = front_rms(res, a, 9.81);
+  const double rms_ko = front_rms(res, a, 9.81, "koshizuka-oka-1996-front.csv");
+  std::printf("dam break 2-D a/dx = 20: RMS front error vs Martin & Moyce %.4f, vs Koshizuka & Oka %.4f\n", rms, rms_ko);
+  EXPECT_LE(rms, 0.15);
+  EXPECT_EQ(res.initial_mass, res.final_mass);
+  // The front only advances before it reaches the far wall.
+  double prev = 0;
+  for (const auto& row : res.series) {
+    const double z = row[8].second;
+    ASSERT_EQ(row[8].first, "front_Z");
+    EXPECT_GE(z, prev - 1e-9) << "t = " << row[0].second;
+    prev = z;
+  }
+}
+
+TEST(DamBreak, MartinMoyce3D) {
+  // The demo scene's geometry (a = 0.1 m column in a channel as wide as the column) at a/dx = 10.
+  const double a = 0.1;
+  const Scene s = load_scene("dambreak-3d.json", {{"end_time", 0.24}, {"resolution", {{"dx", a / 10}}}});
+  RunOptions opt;
+  opt.threads = 2;
+  const RunResult res = run_scene(s, opt);
+  ASSERT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
+  const double rms = front_rms(res, a, 9.81);
+  std::printf("dam break 3-D a/dx = 10: RMS front error vs Martin & Moyce %.4f (%zu fluid, %zu boundary)\n", rms,
+              res.fluid_particles, res.boundary_particles);
+  EXPECT_LE(rms, 0.15);
+  EXPECT_EQ(res.initial_mass, res.final_mass);  // exactly: particles are neither made nor lost
+}
+
+TEST(Simulation, ResultsIndependentOfThreadCount) {
+  const Scene s = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}}});
+  Simulation one(s.solver, build_particles(s.solver, s.geometry), 1);
+  Simulation two(s.solver, build_particles(s.solver, s.geometry), 2);
+  for (int k = 0; k < 300; ++k) { ASSERT_TRUE(one.step()); ASSERT_TRUE(two.step()); }
+  ASSERT_EQ(one.time(), two.time());
+  // Each particle gathers its neighbours in a fixed order, so the results agree to the last bit.
+  for (std::size_t i = 0; i < one.particles().size(); ++i) {
+    ASSERT_EQ(one.particles().id[i], two.particles().id[i]);
+    ASSERT_EQ(one.particles().x[i].x, two.particles().x[i].x);
+    ASSERT_EQ(one.particles().x[i].y, two.particles().x[i].y);
+  }
+}
+
+TEST(Simulation, UnstableRunStopsWithDiagnosticAndFiniteState) {
+  // A density bound no flow can keep: the run must stop with the bound named, and keep the last good state.
+  const Scene s = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}},
+                                                  {"stability", {{"density_ratio_max", 1.0001}}}});
+  RunOptions opt;
+  const RunResult res = run_scene(s, opt);
+  ASSERT_EQ(res.status, RunStatus::Unstable);
+  ASSERT_TRUE(res.diagnostic.has_value());
+  EXPECT_EQ(res.diagnostic->quantity, "density_ratio");
+  EXPECT_GT(res.diagnostic->value, 1.0001);
+  EXPECT_GE(res.diagnostic->particle, 0);
+  for (const auto& row : res.series)
+    for (const auto& [k, v] : row) EXPECT_TRUE(std::isfinite(v)) << k;
+}
+
+TEST(Simulation, EscapedParticleIsDiagnosed) {
+  // No walls and a domain just around the block: the column falls out of the domain.
+  const Scene s = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}}, {"walls", json::array()},
+                                                  {"domain", {{"min", {-0.01, -0.01}}, {"max", {0.07, 0.2}}}}});
+  const RunResult res = run_scene(s, RunOptions{});
+  ASSERT_EQ(res.status, RunStatus::Unstable);
+  EXPECT_EQ(res.diagnostic->quantity, "position");
+  EXPECT_NE(res.diagnostic->limit.find("escaped"), std::string::npos);
+}
+
+TEST(Simulation, InviscidSceneMakesOnlyWhatItNeeds) {
+  // No walls listed: no boundary particles.
+  const Scene s = load_scene("dambreak-2d.json", {{"walls", json::array()}});
+  const auto P = build_particles(s.solver, s.geometry);
+  EXPECT_EQ(P.count(Kind::Wall), 0u);
+  EXPECT_EQ(P.count(Kind::Fluid), 40u * 80u);
+}
