@@ -78,8 +78,8 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     auto& mine = buf[t];
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t start = mine.size();
-      if (!wanted || (*wanted)[i]) {
-        const bool i_passive = passive && (*passive)[i];
+      const bool i_passive = passive && (*passive)[i];
+      if ((!wanted || (*wanted)[i]) && !i_passive) {
         const auto c = cell_of(points[i]);
         for (int oz = -dz; oz <= dz; ++oz)
           for (int oy = -1; oy <= 1; ++oy)
@@ -95,7 +95,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
               const std::size_t cell = linear(cc[0], cc[1], cc[2]);
               for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
                 const std::uint32_t j = sorted_[k];
-                if (j == i || (i_passive && (*passive)[j])) continue;
+                if (j == i) continue;
                 const Vec3 d = displacement(points[i], points[j]);
                 if (dot(d, d) < r2) mine.push_back(j);
               }
@@ -104,14 +104,44 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
       out.offset[i + 1] = static_cast<std::uint32_t>(mine.size() - start);
     }
   }
-  for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] += out.offset[i];
+  if (!passive) {
+    for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] += out.offset[i];
+    if (out.offset[n] > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
+    out.index.resize(out.offset[n]);
+    std::size_t pos = 0;
+    for (const auto& b : buf) {
+      std::copy(b.begin(), b.end(), out.index.begin() + static_cast<std::ptrdiff_t>(pos));
+      pos += b.size();
+    }
+    return;
+  }
+  // Passive points were not searched (scanning 3^dim cells for each of many wall particles would cost more
+  // than all the fluid); their lists are the transpose of the active points' passive neighbours.
+  const auto& pas = *passive;
+  std::vector<std::uint32_t>& active_count = scratch_a_;  // list length of each searched point
+  std::vector<std::uint32_t>& fill = scratch_b_;          // next free slot of each passive point's list
+  active_count.assign(out.offset.begin() + 1, out.offset.end());
+  fill.assign(n, 0);
+  for (const auto& b : buf)
+    for (const std::uint32_t j : b)
+      if (pas[j]) ++fill[j];
+  for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] = out.offset[i] + (pas[i] ? fill[i] : active_count[i]);
   if (out.offset[n] > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
   out.index.resize(out.offset[n]);
-  std::size_t pos = 0;
-  for (const auto& b : buf) {
-    std::copy(b.begin(), b.end(), out.index.begin() + static_cast<std::ptrdiff_t>(pos));
-    pos += b.size();
-  }
+  for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
+  // The buffers hold the searched points' lists in point order; copy each and append its point to the lists
+  // of its passive neighbours, so every list's order is fixed whatever the thread count.
+  std::size_t i = 0;
+  for (const auto& b : buf)
+    for (std::size_t k = 0; k < b.size();) {
+      while (active_count[i] == 0) ++i;
+      for (std::uint32_t q = 0; q < active_count[i]; ++q, ++k) {
+        const std::uint32_t j = b[k];
+        out.index[out.offset[i] + q] = j;
+        if (pas[j]) out.index[fill[j]++] = static_cast<std::uint32_t>(i);
+      }
+      ++i;
+    }
 }
 
 }  // namespace snowsph

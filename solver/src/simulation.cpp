@@ -101,7 +101,7 @@ double Simulation::mean_neighbors() const {
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
 void Simulation::evaluate() {
   const std::size_t n = P_.size();
-  p_.resize(n); drho_.resize(n); acc_.resize(n);
+  p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
   const double mu = cfg_.material.viscosity;
   const bool viscous = mu > 0;
@@ -121,6 +121,8 @@ void Simulation::evaluate() {
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
     const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
     p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
+    rho_eff_[i] = r;
+    p_rho2_[i] = p_[i] / (r * r);
   }
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
@@ -160,7 +162,7 @@ void Simulation::evaluate() {
   for (std::size_t i = 0; i < n; ++i) {
     if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
     const Vec3 xi = x[i], vi = v[i];
-    const double pi_r2 = p_[i] / (rho[i] * rho[i]);
+    const double pi_r2 = p_rho2_[i];
     Vec3 a{};
     Sym3 ti;
     if (viscous) ti = tau_[i].scaled(1.0 / (rho[i] * rho[i]));
@@ -169,11 +171,10 @@ void Simulation::evaluate() {
       const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
       const double r2 = dot(d, d);
       const Vec3 gw = kernel_.F(std::sqrt(r2)) * d;
-      const double rhoj = P_.is_fluid(j) ? rho[j] : std::max(rho[j], rho0);
-      const double pj_r2 = p_[j] / (rhoj * rhoj);
+      const double rhoj = rho_eff_[j];
       const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
                                                           av.alpha, av.beta, av.epsilon);
-      a -= (m[j] * (pi_r2 + pj_r2 + pi_ij)) * gw;
+      a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij)) * gw;
       if (viscous) {
         const Sym3& tj = tau_[j];
         const double s = 1.0 / (rhoj * rhoj);

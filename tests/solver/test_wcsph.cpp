@@ -111,15 +111,15 @@ TEST(DamBreak, MartinMoyce2D) {
 }
 
 TEST(DamBreak, MartinMoyce3D) {
-  // The demo scene's geometry (a = 0.1 m column in a channel as wide as the column) at a/dx = 10.
+  // The demo scene's geometry (a = 0.1 m column in a channel as wide as the column) at a/dx = 12.
   const double a = 0.1;
-  const Scene s = load_scene("dambreak-3d.json", {{"end_time", 0.24}, {"resolution", {{"dx", a / 10}}}});
+  const Scene s = load_scene("dambreak-3d.json", {{"end_time", 0.24}, {"resolution", {{"dx", a / 12}}}});
   RunOptions opt;
   opt.threads = 2;
   const RunResult res = run_scene(s, opt);
   ASSERT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
   const double rms = front_rms(res, a, 9.81);
-  std::printf("dam break 3-D a/dx = 10: RMS front error vs Martin & Moyce %.4f (%zu fluid, %zu boundary)\n", rms,
+  std::printf("dam break 3-D a/dx = 12: RMS front error vs Martin & Moyce %.4f (%zu fluid, %zu boundary)\n", rms,
               res.fluid_particles, res.boundary_particles);
   EXPECT_LE(rms, 0.15);
   EXPECT_EQ(res.initial_mass, res.final_mass);  // exactly: particles are neither made nor lost

@@ -39,7 +39,8 @@ class NeighborhoodSearch {
   // Fills out with every pair closer than the radius (as binned by the last update()). When `wanted` is
   // given, only points with wanted[i] != 0 get a neighbour list (others get an empty one); all points are
   // still candidates as neighbours. When `passive` is given, pairs of two passive points (passive[i] != 0 and
-  // passive[j] != 0, e.g. two fixed boundary particles, which never interact) are left out.
+  // passive[j] != 0, e.g. two fixed boundary particles, which never interact) are left out; passive points
+  // are not searched, their lists are gathered from the others' (cheaper when most points are passive).
   void find_neighbors(const std::vector<Vec3>& points, NeighborList& out, int threads,
                       const std::vector<std::uint8_t>* wanted = nullptr,
                       const std::vector<std::uint8_t>* passive = nullptr) const;
@@ -79,7 +80,8 @@ class NeighborhoodSearch {
   std::vector<std::uint32_t> cell_start_;  // size ncells+1
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
-  mutable std::vector<std::vector<std::uint32_t>> buf_;  // per-thread scratch, kept to avoid reallocation
+  mutable std::vector<std::vector<std::uint32_t>> buf_;
+  mutable std::vector<std::uint32_t> scratch_a_, scratch_b_;  // transpose of passive pairs  // per-thread scratch, kept to avoid reallocation
 };
 
 }  // namespace snowsph

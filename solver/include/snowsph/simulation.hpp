@@ -98,6 +98,7 @@ class Simulation {
   std::int64_t list_builds_ = 0;
   std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
   std::vector<double> p_, drho_;
+  std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
   std::vector<Vec3> acc_;
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
   std::vector<Vec3> x0_, v0_;
