@@ -1,6 +1,8 @@
 // `snowsph run`, `snowsph check`, `snowsph params`.
 #include <unistd.h>
 
+#include <csignal>
+
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -25,6 +27,11 @@ int int_option(const std::string& name, const std::string& value, int min, int m
 }
 
 namespace {
+
+// Ctrl-C stops a run at the next step as `cancelled`, with its outputs so far written (the process's only
+// global; the solver itself has none).
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_interrupt(int) { g_interrupted.store(true); }
 
 std::optional<Scene> load_or_report(const std::string& path) {
   const SceneLoad load = load_scene_file(path);
@@ -88,7 +95,12 @@ int cmd_run(const std::vector<std::string>& args) {
   opt.threads = threads;
   opt.write_frames = frames;
   opt.on_progress = progress_printer();
+  opt.cancel = &g_interrupted;
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
   const RunResult res = run_scene(*scene, opt);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   write_json_file(std::filesystem::path(out) / "summary.json", run_summary(*scene, res, threads));
   std::cout << "snowsph: " << to_string(res.status) << " - " << res.steps << " steps to t = " << res.sim_time
             << " s in " << res.wall_seconds << " s wall (" << res.fluid_particles << " fluid + "

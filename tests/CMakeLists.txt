@@ -8,6 +8,8 @@ add_executable(test_solver
   solver/test_scene_json.cpp
   solver/test_wcsph.cpp
   solver/test_outputs.cpp
+  solver/test_geometry.cpp
+  solver/test_viscous.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
@@ -24,3 +26,6 @@ add_test(NAME cli.check_valid_scene COMMAND snowsph check ${PROJECT_SOURCE_DIR}/
 add_test(NAME cli.check_invalid_scene_exits_2
          COMMAND sh -c "echo '{\"dimension\": 4}' > bad.json; $<TARGET_FILE:snowsph> check bad.json; test $? -eq 2")
 add_test(NAME cli.run_usage_error_exits_2 COMMAND sh -c "$<TARGET_FILE:snowsph> run; test $? -eq 2")
+# Ctrl-C (SIGINT) stops a run as `cancelled`, exit 1, outputs still written.
+add_test(NAME cli.interrupt_cancels_run
+         COMMAND sh -c "rm -rf int; timeout -s INT 3 $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json --out int --no-frames; rc=$?; test $rc -eq 1 && grep -q '\"status\": \"cancelled\"' int/summary.json && test -s int/series.csv")

@@ -1,0 +1,141 @@
+// Geometry primitives -> particles: counts, wall rows behind the surface, fluid side of rectangles and solid
+// boxes, no duplicates, and count_particles() agreeing with build_particles().
+#include <gtest/gtest.h>
+
+#include <set>
+#include <tuple>
+
+#include "snowsph/geometry.hpp"
+
+using namespace snowsph;
+
+namespace {
+SolverConfig config(int dim) {
+  SolverConfig c;
+  c.dim = dim;
+  c.dx = 0.1;
+  c.gravity = dim == 2 ? Vec3{0, -9.81, 0} : Vec3{0, 0, -9.81};
+  c.reference_depth = 1;
+  c.domain = {{-2, -2, -2}, {3, 3, 3}};
+  return c;
+}
+void expect_unique(const Particles& P) {
+  std::set<std::tuple<long, long, long>> seen;
+  for (const auto& x : P.x)
+    EXPECT_TRUE(seen.insert({std::lround(x.x * 1e6), std::lround(x.y * 1e6), std::lround(x.z * 1e6)}).second);
+}
+}  // namespace
+
+TEST(Geometry, FluidBlockLatticeAndHydrostatics) {
+  const SolverConfig c = config(2);
+  Geometry g;
+  g.blocks.push_back({{{0, 0, 0}, {1.0, 0.5, 0}}, {}, true});
+  const Particles P = build_particles(c, g);
+  ASSERT_EQ(P.size(), 50u);
+  EXPECT_DOUBLE_EQ(P.x[0].x, 0.05);
+  EXPECT_DOUBLE_EQ(P.mass[0], 1000 * 0.01);
+  // Deeper particles are denser; the top row's density matches depth dx/2.
+  double top = 0, bottom = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    if (std::abs(P.x[i].y - 0.45) < 1e-9) top = P.rho[i];
+    if (std::abs(P.x[i].y - 0.05) < 1e-9) bottom = P.rho[i];
+  }
+  EXPECT_GT(bottom, top);
+  EXPECT_GT(top, 1000.0);
+}
+
+TEST(Geometry, TankRowsLieBehindTheWalls) {
+  for (int dim : {2, 3}) {
+    const SolverConfig c = config(dim);
+    Geometry g;
+    Wall t;
+    t.box = {{0, 0, 0}, {1, 1, 1}};
+    t.open_top = true;
+    g.walls.push_back(t);
+    const Particles P = build_particles(c, g);
+    expect_unique(P);
+    EXPECT_EQ(P.size(), count_particles(c, g).boundary);
+    for (const auto& x : P.x) {
+      // Every wall particle lies outside the inner box, at most (1/2 + 1/2) dx behind a face.
+      bool inside = true;
+      for (int a = 0; a < dim; ++a) inside = inside && x[a] > 0 && x[a] < 1;
+      EXPECT_FALSE(inside);
+      for (int a = 0; a < dim; ++a) {
+        EXPECT_GE(x[a], -0.1 - 1e-9);
+        EXPECT_LE(x[a], 1.1 + 1e-9);
+      }
+      EXPECT_LE(x[dim - 1], 1.1 + 1e-9);  // open top: nothing above the side walls' tops
+    }
+  }
+}
+
+TEST(Geometry, ClosedTankHasATop) {
+  const SolverConfig c = config(2);
+  Geometry g;
+  Wall t;
+  t.box = {{0, 0, 0}, {1, 1, 0}};
+  t.open_top = false;
+  g.walls.push_back(t);
+  const Particles P = build_particles(c, g);
+  std::size_t above = 0;
+  for (const auto& x : P.x) above += x.y > 1;
+  EXPECT_GT(above, 10u);
+}
+
+TEST(Geometry, SolidBoxRowsLieInside) {
+  const SolverConfig c = config(3);
+  Geometry g;
+  Wall b;
+  b.type = WallType::SolidBox;
+  b.kind = Kind::Obstacle;
+  b.box = {{0, 0, 0}, {0.4, 0.4, 0.4}};
+  g.walls.push_back(b);
+  const Particles P = build_particles(c, g);
+  ASSERT_GT(P.size(), 0u);
+  expect_unique(P);
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    EXPECT_EQ(P.kind[i], Kind::Obstacle);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_GE(P.x[i][a], 0.05 - 1e-9);  // first row dx/2 inside the faces
+      EXPECT_LE(P.x[i][a], 0.35 + 1e-9);
+    }
+  }
+}
+
+TEST(Geometry, RectangleRowsOnTheOtherSideOfTheFluid) {
+  for (bool flip : {false, true}) {
+    const SolverConfig c = config(2);
+    Geometry g;
+    Wall r;
+    r.type = WallType::Rectangle;
+    r.origin = {0, 0, 0};
+    r.u = {1, 0, 0};  // normal (u turned +90 deg) is +y: fluid above, rows below
+    r.flip = flip;
+    g.walls.push_back(r);
+    const Particles P = build_particles(c, g);
+    EXPECT_EQ(P.size(), 11u + 10u);  // row 0: nodes; row 1: staggered, one fewer
+    for (const auto& x : P.x) EXPECT_LT(flip ? -x.y : x.y, 0.0);
+  }
+  // 3-D: n = u x v.
+  const SolverConfig c = config(3);
+  Geometry g;
+  Wall r;
+  r.type = WallType::Rectangle;
+  r.origin = {0, 0, 0};
+  r.u = {1, 0, 0};
+  r.v = {0, 0.5, 0};
+  g.walls.push_back(r);
+  const Particles P = build_particles(c, g);
+  EXPECT_EQ(P.size(), 11u * 6u + 10u * 5u);
+  for (const auto& x : P.x) EXPECT_LT(x.z, 0.0);
+}
+
+TEST(Geometry, SharedPositionsAreNotDoubled) {
+  const SolverConfig c = config(2);
+  Geometry g;
+  Wall t;
+  t.box = {{0, 0, 0}, {1, 1, 0}};
+  g.walls.push_back(t);
+  g.walls.push_back(t);  // the same tank twice
+  EXPECT_EQ(build_particles(c, g).size(), count_particles(c, {{}, {t}, 2, 0.5}).boundary);
+}
