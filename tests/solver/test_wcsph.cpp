@@ -87,42 +87,40 @@ double front_rms(const RunResult& res, double a, double g, const char* table = "
 }
 }  // namespace
 
-TEST(DamBreak, MartinMoyce2D) {
-  // Test resolution a/dx = 20 (docs/validation.md has the finer levels).
-  const double a = 0.05715;
-  const Scene s = load_scene("dambreak-2d.json", {{"end_time", 0.19}, {"resolution", {{"dx", a / 20}}}});
+// Runs a dam-break scene at column width a and a/dx = n up to T = 3.4 (past the table's last point); checks
+// completion, exact mass conservation and the RMS band; returns the run.
+RunResult dam_break(const char* scene, double a, int n, const char* label) {
+  const double t_end = 3.4 / std::sqrt(2 * 9.81 / a);
+  const Scene s = load_scene(scene, {{"end_time", t_end}, {"resolution", {{"dx", a / n}}}});
   RunOptions opt;
   opt.threads = 2;
   const RunResult res = run_scene(s, opt);
-  ASSERT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
+  EXPECT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
+  if (res.status != RunStatus::Completed) return res;
   const double rms = front_rms(res, a, 9.81);
   const double rms_ko = front_rms(res, a, 9.81, "koshizuka-oka-1996-front.csv");
-  std::printf("dam break 2-D a/dx = 20: RMS front error vs Martin & Moyce %.4f, vs Koshizuka & Oka %.4f\n", rms, rms_ko);
+  std::printf("dam break %s a/dx = %d: RMS front error vs Martin & Moyce %.4f, vs Koshizuka & Oka %.4f (%zu fluid, %zu boundary)\n",
+              label, n, rms, rms_ko, res.fluid_particles, res.boundary_particles);
   EXPECT_LE(rms, 0.15);
-  EXPECT_EQ(res.initial_mass, res.final_mass);
+  EXPECT_EQ(res.initial_mass, res.final_mass);  // exactly: particles are neither made nor lost
+  return res;
+}
+
+TEST(DamBreak, MartinMoyce2D) {
+  // Test resolution a/dx = 20 (docs/validation.md has the finer levels).
+  const RunResult res = dam_break("dambreak-2d.json", 0.05715, 20, "2-D");
   // The front only advances before it reaches the far wall.
   double prev = 0;
   for (const auto& row : res.series) {
-    const double z = row[8].second;
     ASSERT_EQ(row[8].first, "front_Z");
-    EXPECT_GE(z, prev - 1e-9) << "t = " << row[0].second;
-    prev = z;
+    EXPECT_GE(row[8].second, prev - 1e-9) << "t = " << row[0].second;
+    prev = row[8].second;
   }
 }
 
 TEST(DamBreak, MartinMoyce3D) {
-  // The demo scene's geometry (a = 0.1 m column in a channel as wide as the column) at a/dx = 12.
-  const double a = 0.1;
-  const Scene s = load_scene("dambreak-3d.json", {{"end_time", 0.24}, {"resolution", {{"dx", a / 12}}}});
-  RunOptions opt;
-  opt.threads = 2;
-  const RunResult res = run_scene(s, opt);
-  ASSERT_EQ(res.status, RunStatus::Completed) << (res.diagnostic ? res.diagnostic->message() : "");
-  const double rms = front_rms(res, a, 9.81);
-  std::printf("dam break 3-D a/dx = 12: RMS front error vs Martin & Moyce %.4f (%zu fluid, %zu boundary)\n", rms,
-              res.fluid_particles, res.boundary_particles);
-  EXPECT_LE(rms, 0.15);
-  EXPECT_EQ(res.initial_mass, res.final_mass);  // exactly: particles are neither made nor lost
+  // The demo scene's geometry (a = 0.1 m column in a channel as wide as the column) at its a/dx = 12.
+  dam_break("dambreak-3d.json", 0.1, 12, "3-D");
 }
 
 TEST(Simulation, ResultsIndependentOfThreadCount) {
