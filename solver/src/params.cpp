@@ -41,10 +41,20 @@ const ParamSpec kParams[] = {
   {"/fluid/sound_speed", T::Number, "m/s", "0", 0, 1e5, false, nullptr, nullptr,
    "c0 given directly (overrides factor and H); 0 derives it."},
   {"/material", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Rheology."},
-  {"/material/model", T::String, "", "\"newtonian\"", 0, 0, false, "newtonian", nullptr,
-   "Material module: newtonian (constant viscosity)."},
+  {"/material/model", T::String, "", "\"newtonian\"", 0, 0, false, "newtonian,bingham_mohr_coulomb", nullptr,
+   "Material module: newtonian (constant viscosity) or bingham_mohr_coulomb (snow, eq 9-11)."},
   {"/material/viscosity", T::Number, "Pa s", "0", 0, 1e7, false, nullptr, nullptr,
-   "Dynamic viscosity mu (stress tensor form, eq 25-28); 0 skips the viscous pass."},
+   "newtonian: dynamic viscosity mu (stress tensor form, eq 25-28); 0 skips the viscous pass."},
+  {"/material/cohesion", T::Number, "Pa", "0", 0, 1e6, false, nullptr, nullptr,
+   "bingham_mohr_coulomb: cohesion c in tau_y = c + max(P,0) tan(phi)."},
+  {"/material/tan_phi", T::Number, "-", "0.87", 0, 10, false, nullptr, nullptr,
+   "bingham_mohr_coulomb: tan of the internal friction angle (Kato snow: 0.87)."},
+  {"/material/plastic_viscosity", T::Number, "Pa s", "1", 0, 1e7, false, nullptr, nullptr,
+   "bingham_mohr_coulomb: plastic viscosity mu_B (not given by the paper; an assumption)."},
+  {"/material/papanastasiou_m", T::Number, "s", "1000", 1e-3, 1e6, false, nullptr, nullptr,
+   "bingham_mohr_coulomb: stress-growth exponent m of the regularisation (paper: 1000 s)."},
+  {"/material/viscosity_cap", T::Number, "Pa s", "0", 0, 1e9, false, nullptr, nullptr,
+   "bingham_mohr_coulomb, explicit treatment: mu_eq is clamped here; 0 = auto, 0.125 h rho0 c0 (viscous dt = Courant dt)."},
   {"/artificial_viscosity", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Monaghan (eq 31-34)."},
   {"/artificial_viscosity/alpha", T::Number, "-", "0.01", 0, 10, false, nullptr, nullptr, "Linear term alpha."},
   {"/artificial_viscosity/beta", T::Number, "-", "1.0", 0, 10, false, nullptr, nullptr, "Quadratic term beta."},
@@ -141,10 +151,14 @@ std::string range_text(const ParamSpec& p) {
   if (p.choices) {
     std::string c = p.choices;
     for (std::size_t k = 0; (k = c.find(',', k)) != std::string::npos; k += 2) c.replace(k, 1, ", ");
-    return "one of: " + c;
+    return std::string("one of: ").append(c);
   }
   if (p.type == T::Number || p.type == T::Integer || p.type == T::Vector)
-    return std::string(p.min_exclusive ? "(" : "[") + num(p.min) + ", " + num(p.max) + "]";
+  {
+    // Built by append: GCC 12 at -O3 gives a false -Wrestrict for chained operator+ on strings.
+    std::string r(p.min_exclusive ? "(" : "[");
+    return r.append(num(p.min)).append(", ").append(num(p.max)).append("]");
+  }
   return "";
 }
 
@@ -156,7 +170,7 @@ std::string params_markdown() {
     std::string def = p.default_json ? p.default_json : "required";
     if (def == "null") def = "see description";
     std::string desc = p.description;
-    if (p.applies_to) desc += " (walls of type: " + std::string(p.applies_to) + ")";
+    if (p.applies_to) desc.append(" (walls of type: ").append(p.applies_to).append(")");
     s << "| `" << p.pointer << "` | " << to_string(p.type) << " | " << p.unit << " | " << def << " | "
       << range_text(p) << " | " << desc << " |\n";
   }

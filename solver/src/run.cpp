@@ -109,6 +109,8 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   res.dt = sim.dt_stats();
   res.final_mass = sim.total_mass();
   res.final_metrics = case_metrics(sim, scene.metrics);
+  res.viscosity_cap_hits = sim.viscosity_cap_hits();
+  res.viscosity_evaluations = sim.viscosity_evaluations();
   if (write) write_series_csv(opt.out_dir / "series.csv", res.series);
   return res;
 }

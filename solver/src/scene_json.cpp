@@ -202,8 +202,19 @@ SceneLoad parse_scene(const json& doc) {
   c.sound_speed_factor = r.number("/fluid/sound_speed_factor", 10);
   c.reference_depth = r.number("/fluid/reference_depth", 0);
   c.sound_speed = r.number("/fluid/sound_speed", 0);
-  r.get("/material/model");  // only "newtonian" so far
+  const json model = r.get("/material/model");
+  c.material.model = model == "bingham_mohr_coulomb" ? MaterialModel::BinghamMohrCoulomb : MaterialModel::Newtonian;
   c.material.viscosity = r.number("/material/viscosity", 0);
+  c.material.bingham = {r.number("/material/cohesion", 0), r.number("/material/tan_phi", 0.87),
+                        r.number("/material/plastic_viscosity", 1), r.number("/material/papanastasiou_m", 1000)};
+  c.material.viscosity_cap = r.number("/material/viscosity_cap", 0);
+  // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.
+  const bool is_bingham = c.material.model == MaterialModel::BinghamMohrCoulomb;
+  for (const char* k : {"cohesion", "tan_phi", "plastic_viscosity", "papanastasiou_m", "viscosity_cap"})
+    if (!is_bingham && r.present(std::string("/material/") + k))
+      r.fail(std::string("/material/") + k, r.at(std::string("/material/") + k), "only used by model bingham_mohr_coulomb");
+  if (is_bingham && r.present("/material/viscosity"))
+    r.fail("/material/viscosity", r.at("/material/viscosity"), "only used by model newtonian (use plastic_viscosity)");
   c.art_visc = {r.number("/artificial_viscosity/alpha", 0.01), r.number("/artificial_viscosity/beta", 1.0),
                 r.number("/artificial_viscosity/epsilon", 0.01)};
   r.get("/density_diffusion");
@@ -355,8 +366,15 @@ std::string describe_scene(const Scene& s) {
     << " boundary particles at dx = " << c.dx << " m, h = " << c.h() << " m (h/dx = " << c.h_factor
     << "); c0 = " << c.c0() << " m/s, first time step about " << dt << " s (Courant limit, C = " << c.cfl
     << "), so reaching " << s.run.end_time << " s takes at least " << static_cast<long long>(s.run.end_time / dt)
-    << " steps if the flow stays slow; material " << (c.material.viscosity > 0 ? "newtonian, mu = " : "inviscid")
-    << (c.material.viscosity > 0 ? std::to_string(c.material.viscosity) + " Pa s" : std::string()) << ".";
+    << " steps if the flow stays slow; material ";
+  if (c.material.model == MaterialModel::BinghamMohrCoulomb)
+    o << "bingham_mohr_coulomb (c = " << c.material.bingham.cohesion << " Pa, tan phi = " << c.material.bingham.tan_phi
+      << ", mu_B = " << c.material.bingham.plastic_viscosity << " Pa s, m = " << c.material.bingham.m
+      << " s), explicit with mu_eq capped at " << c.viscosity_cap() << " Pa s.";
+  else if (c.material.viscosity > 0)
+    o << "newtonian, mu = " << c.material.viscosity << " Pa s.";
+  else
+    o << "inviscid.";
   return o.str();
 }
 

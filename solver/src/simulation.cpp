@@ -104,7 +104,12 @@ void Simulation::evaluate() {
   p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
   const double mu = cfg_.material.viscosity;
-  const bool viscous = mu > 0;
+  const bool viscous = cfg_.material.viscous();
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
+  const double mu_cap = cfg_.viscosity_cap();
+  std::int64_t capped = 0;
+  double mu_max = viscous && !bingham ? mu : 0.0;
   if (viscous) tau_.resize(n);
   const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
   const bool periodic = search_.any_periodic();
@@ -126,7 +131,7 @@ void Simulation::evaluate() {
   }
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
-#pragma omp parallel for num_threads(threads_) schedule(static)
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
   for (std::size_t i = 0; i < n; ++i) {
     double drho = 0, diffusion = 0;
     double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
@@ -152,8 +157,21 @@ void Simulation::evaluate() {
       }
     }
     drho_[i] = drho + dd_coef * diffusion;
-    if (viscous) tau_[i] = physics::deviatoric_strain_rate(G, dim).scaled(mu);
+    if (viscous) {
+      const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
+      double mu_i = mu;
+      if (bingham) {
+        // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11), then the cap.
+        mu_i = bmc.viscosity(rheology::shear_rate(eps), p_[i]);
+        if (mu_i > mu_cap) { mu_i = mu_cap; ++capped; }
+        mu_max = std::max(mu_max, mu_i);
+      }
+      tau_[i] = eps.scaled(mu_i);
+    }
   }
+
+  if (bingham) { cap_hits_ += capped; mu_evals_ += static_cast<std::int64_t>(n); }
+  mu_max_ = mu_max;
 
   // Pass 2: momentum for fluid particles; boundary particles stay fixed.
   const auto& av = cfg_.art_visc;
@@ -203,7 +221,7 @@ bool Simulation::step() {
   }
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
-  const double nu = cfg_.material.viscosity / cfg_.rho0;
+  const double nu = mu_max_ / cfg_.rho0;  // the largest viscosity at t^n (mu_eq is at most the cap)
   const double limits[3] = {h / (c0_ + vmax), amax > 0 ? std::sqrt(h / amax) : inf,
                             nu > 0 ? 0.125 * h * h / nu : inf};
   const int which = static_cast<int>(std::min_element(limits, limits + 3) - limits);

@@ -38,8 +38,13 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
                                       {"viscous", r.dt.governed[2]}}}}},
       {"mass", {{"initial_kg", r.initial_mass}, {"final_kg", r.final_mass}}},
       {"solver", {{"integrator", "predictor_corrector"}, {"kernel", "cubic_spline"}, {"dx_m", c.dx},
-                  {"h_m", c.h()}, {"c0_m_s", c.c0()}, {"material", "newtonian"},
-                  {"viscosity_Pa_s", c.material.viscosity}, {"boundary", "dynamic"}}},
+                  {"h_m", c.h()}, {"c0_m_s", c.c0()}, {"material", to_string(c.material.model)},
+                  {"viscosity_Pa_s", c.material.viscosity}, {"boundary", "dynamic"},
+                  {"viscosity_treatment", c.material.model == MaterialModel::BinghamMohrCoulomb ? "explicit_cap" : "explicit"},
+                  {"viscosity_cap_Pa_s", c.material.model == MaterialModel::BinghamMohrCoulomb ? json(c.viscosity_cap()) : json(nullptr)},
+                  {"viscosity_cap_hit_fraction", r.viscosity_evaluations > 0
+                                                     ? json(static_cast<double>(r.viscosity_cap_hits) / r.viscosity_evaluations)
+                                                     : json(nullptr)}}},
       {"metrics", metrics},
   };
 }

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "snowsph/neighbor_search.hpp"
+#include "snowsph/rheology.hpp"
 #include "snowsph/vec.hpp"
 
 namespace snowsph {
@@ -24,11 +25,19 @@ struct DensityDiffusion {
   double delta = 0;  // 0 = off; 0.1 is the usual value
 };
 
-enum class MaterialModel { Newtonian };
+enum class MaterialModel { Newtonian, BinghamMohrCoulomb };
+inline const char* to_string(MaterialModel m) {
+  return m == MaterialModel::Newtonian ? "newtonian" : "bingham_mohr_coulomb";
+}
 
 struct Material {
   MaterialModel model = MaterialModel::Newtonian;
-  double viscosity = 0.0;  // dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
+  double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
+  rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
+  // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the viscosity whose viscous time-step
+  // limit equals the sound-speed limit, 0.125 h rho0 c0, so the cap never shrinks dt below the Courant dt.
+  double viscosity_cap = 0.0;
+  bool viscous() const { return model == MaterialModel::BinghamMohrCoulomb || viscosity > 0; }
 };
 
 struct SolverConfig {
@@ -54,6 +63,9 @@ struct SolverConfig {
   double g_magnitude() const { return norm(gravity); }
   double c0() const { return sound_speed > 0 ? sound_speed : sound_speed_factor * std::sqrt(2.0 * g_magnitude() * reference_depth); }
   double tait_B() const { return c0() * c0() * rho0 / gamma; }
+  double viscosity_cap() const {
+    return material.viscosity_cap > 0 ? material.viscosity_cap : 0.125 * h() * rho0 * c0();
+  }
   double particle_mass() const { return rho0 * (dim == 2 ? dx * dx : dx * dx * dx); }
 };
 

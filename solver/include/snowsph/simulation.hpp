@@ -67,6 +67,10 @@ class Simulation {
   double max_speed() const;       // m/s
   std::pair<double, double> density_ratio_range() const;
   double total_mass() const;      // kg, all fluid
+  // Rheology statistics (bingham_mohr_coulomb): particle evaluations whose mu_eq hit the cap, of all.
+  std::int64_t viscosity_cap_hits() const { return cap_hits_; }
+  std::int64_t viscosity_evaluations() const { return mu_evals_; }
+  double max_viscosity() const { return mu_max_; }  // Pa s, at the last evaluation
 
  private:
   void evaluate();            // rates drho_, acc_ at the current state
@@ -101,6 +105,8 @@ class Simulation {
   std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
   std::vector<Vec3> acc_;
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
+  std::int64_t cap_hits_ = 0, mu_evals_ = 0;
+  double mu_max_ = 0;
   std::vector<Vec3> x0_, v0_;
   std::vector<double> rho0_;
 };

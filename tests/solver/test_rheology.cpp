@@ -1,0 +1,72 @@
+// Papanastasiou-regularised Bingham / Mohr-Coulomb viscosity (eq 9-11): limits, the small-rate series, and
+// the stress it gives in simple shear.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "snowsph/rheology.hpp"
+#include "snowsph/summary_json.hpp"
+
+using snowsph::rheology::BinghamMohrCoulomb;
+using snowsph::rheology::shear_rate;
+
+TEST(Rheology, ShearRateOfSimpleShear) {
+  snowsph::Sym3 e;
+  e.xy = 3.0;  // u_x = 3 y: eps_xy = du/dy = 3
+  EXPECT_DOUBLE_EQ(shear_rate(e), 3.0);
+}
+
+TEST(Rheology, LimitsAndSeriesContinuity) {
+  const BinghamMohrCoulomb snow{0.0, 0.87, 0.1, 1000};
+  const double P = 320 * 9.81 * 0.3;  // under 0.3 m of Kato snow
+  const double ty = snow.yield_stress(P);
+  EXPECT_NEAR(ty, 819.4, 0.5);
+  // gamma_dot -> 0: mu_B + tau_y m, finite, no division by zero.
+  EXPECT_NEAR(snow.viscosity(0.0, P), 0.1 + ty * 1000, 1e-6);
+  EXPECT_TRUE(std::isfinite(snow.viscosity(1e-300, P)));
+  // Either side of the series switch (m gamma_dot = 1e-4) the two forms agree to rounding.
+  const double below = snow.viscosity(1e-7 * (1 - 1e-9), P), above = snow.viscosity(1e-7 * (1 + 1e-9), P);
+  EXPECT_NEAR(below / above, 1.0, 1e-12);
+  // Large rates: the plastic limit mu_B + tau_y / gamma_dot.
+  EXPECT_NEAR(snow.viscosity(100.0, P), 0.1 + ty / 100.0, 1e-9);
+  // Negative pressure does not lower the yield stress below the cohesion.
+  EXPECT_DOUBLE_EQ(snow.yield_stress(-5000), 0.0);
+}
+
+TEST(Rheology, StressApproachesYieldPlusPlastic) {
+  // tau = mu_eq gamma_dot -> tau_y + mu_B gamma_dot once m gamma_dot >> 1 (the Bingham law).
+  const BinghamMohrCoulomb b{12.5e-3, 0.0, 0.1, 1000};
+  for (double g : {0.01, 0.1, 1.0}) {
+    const double tau = b.viscosity(g, 0.0) * g;
+    EXPECT_NEAR(tau, 12.5e-3 + 0.1 * g, 1e-9 + 12.5e-3 * std::exp(-1000 * g));
+  }
+}
+
+#include "scene_fixture.hpp"
+
+// The bingham_mohr_coulomb module in a run (explicit treatment with the cap): it resists the collapse of a
+// column that an inviscid run lets go, reports how often the cap bound mu_eq, and says which treatment ran.
+TEST(Rheology, BinghamColumnSlumpsLessThanInviscidAndReportsCap) {
+  const nlohmann::json coarse = {{"end_time", 0.1}, {"resolution", {{"dx", 0.05715 / 10}}}};
+  nlohmann::json snow = coarse;
+  snow["material"] = {{"model", "bingham_mohr_coulomb"}, {"cohesion", 0.0}, {"tan_phi", 0.87},
+                      {"plastic_viscosity", 1.0}, {"papanastasiou_m", 1000.0}};
+  snow["fluid"] = {{"rho0", 320.0}};
+  const auto inviscid = run_scene(snowsph::test::load_scene("dambreak-2d.json", coarse), {});
+  const auto bingham = run_scene(snowsph::test::load_scene("dambreak-2d.json", snow), {});
+  ASSERT_EQ(inviscid.status, snowsph::RunStatus::Completed);
+  ASSERT_EQ(bingham.status, snowsph::RunStatus::Completed) << bingham.diagnostic->message();
+  auto front = [](const snowsph::RunResult& r) {
+    for (const auto& [k, v] : r.final_metrics)
+      if (k == "front_Z") return v;
+    return -1.0;
+  };
+  std::printf("front Z at 0.1 s: inviscid %.3f, bingham (capped) %.3f; cap hit in %.1f %% of evaluations\n",
+              front(inviscid), front(bingham), 100.0 * bingham.viscosity_cap_hits / bingham.viscosity_evaluations);
+  EXPECT_LT(front(bingham), front(inviscid) - 0.05);
+  EXPECT_GT(bingham.viscosity_cap_hits, 0);
+  EXPECT_EQ(inviscid.viscosity_evaluations, 0);  // no rheology pass for a newtonian scene
+  const auto summary = snowsph::run_summary(snowsph::test::load_scene("dambreak-2d.json", snow), bingham, 1);
+  EXPECT_EQ(summary["solver"]["material"], "bingham_mohr_coulomb");
+  EXPECT_EQ(summary["solver"]["viscosity_treatment"], "explicit_cap");
+}
