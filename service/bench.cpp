@@ -85,7 +85,8 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf("%8d %10.0f %10.0f %10.1f %12.2f %12.2f %14.3g %14.3g\n", threads, nf, n - nf,
                 sim.mean_neighbors(), 1e3 * median(eval), 1e3 * st, n / st, nf / st);
   }
-  std::printf("(medians of %d repeats; a step is one predictor-corrector step = 2 evaluations)\n", repeats);
+  std::printf("(medians of %d repeats of 1 evaluation and of %d steps; a step is one predictor-corrector step = 2 evaluations)\n",
+              repeats, nsteps);
   return 0;
 }
 
