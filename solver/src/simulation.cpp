@@ -280,7 +280,6 @@ bool Simulation::check(std::int64_t step, double t) {
   const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
   const Box& D = cfg_.domain;
   std::size_t bad = n;
-  int what = 0;
 #pragma omp parallel for num_threads(threads_) reduction(min : bad)
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); continue; }
@@ -305,7 +304,6 @@ bool Simulation::check(std::int64_t step, double t) {
   } else {
     d.quantity = "position"; d.value = norm(P_.x[i]); d.limit = "inside the domain box (particle escaped)";
   }
-  (void)what;
   diag_ = d;
   return false;
 }
