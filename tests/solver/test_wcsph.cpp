@@ -52,10 +52,11 @@ StillWaterResult still_water(const std::string& scene_file) {
 
 }  // namespace
 
-TEST(StillWater, Hydrostatic2D) {
-  const auto r = still_water("still-water-2d.json");
-  RecordProperty("pressure_rel_l2", std::to_string(r.pressure_l2));
-  std::printf("still water 2-D: pressure relative L2 error %.4f, KE first/last quarter %.3g / %.3g J\n",
+// The still-water criteria: pressure within 5 % of rho0 g d, no wall crossed, the start-up transient's kinetic
+// energy dying away, mass exact.
+void check_still_water(const char* scene, const char* label) {
+  const auto r = still_water(scene);
+  std::printf("still water %s: pressure relative L2 error %.4f, KE first/last quarter %.3g / %.3g J\n", label,
               r.pressure_l2, r.ke_first_quarter, r.ke_last_quarter);
   EXPECT_LE(r.pressure_l2, 0.05);
   EXPECT_FALSE(r.crossed);
@@ -63,15 +64,8 @@ TEST(StillWater, Hydrostatic2D) {
   EXPECT_EQ(r.mass0, r.mass1);
 }
 
-TEST(StillWater, Hydrostatic3D) {
-  const auto r = still_water("still-water-3d.json");
-  std::printf("still water 3-D: pressure relative L2 error %.4f, KE first/last quarter %.3g / %.3g J\n",
-              r.pressure_l2, r.ke_first_quarter, r.ke_last_quarter);
-  EXPECT_LE(r.pressure_l2, 0.05);
-  EXPECT_FALSE(r.crossed);
-  EXPECT_LT(r.ke_last_quarter, 0.75 * r.ke_first_quarter);
-  EXPECT_EQ(r.mass0, r.mass1);
-}
+TEST(StillWater, Hydrostatic2D) { check_still_water("still-water-2d.json", "2-D"); }
+TEST(StillWater, Hydrostatic3D) { check_still_water("still-water-3d.json", "3-D"); }
 
 namespace {
 // RMS of (Z_sph - Z_ref) over the Martin & Moyce front table, for a column of width a.
