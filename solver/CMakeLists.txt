@@ -8,6 +8,7 @@ add_library(snowsph_core STATIC
   src/vtk_writer.cpp
   src/metrics.cpp
   src/run.cpp
+  src/implicit_viscosity.cpp
 )
 target_include_directories(snowsph_core PUBLIC include)
 target_link_libraries(snowsph_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)

@@ -11,6 +11,7 @@ add_executable(test_solver
   solver/test_geometry.cpp
   solver/test_viscous.cpp
   solver/test_rheology.cpp
+  solver/test_poiseuille.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -45,22 +45,26 @@ void face_points(const Box& B, int a, double coord, const SolverConfig& c,
     }
 }
 
-void wall_points(const Wall& w, const SolverConfig& c, int layers, double spacing,
-                 const std::function<void(const Vec3&)>& emit) {
+// Calls emit(p, n, d) for every wall particle: position, unit normal of its wall face towards the fluid, and
+// its depth behind the face (for the no-slip extrapolation of the viscous terms).
+using WallEmit = std::function<void(const Vec3&, const Vec3&, double)>;
+void wall_points(const Wall& w, const SolverConfig& c, int layers, double spacing, const WallEmit& emit) {
   for (int k = 0; k < layers; ++k) {
     const double d = (0.5 + k * spacing) * c.dx;  // distance of row k behind the wall surface
     if (w.type == WallType::Rectangle) {
       Vec3 nrm = c.dim == 3 ? cross(w.u, w.v) : Vec3{-w.u.y, w.u.x, 0};
       nrm *= (w.flip ? -1.0 : 1.0) / norm(nrm);
       const int nu = intervals(norm(w.u), c.dx), nv = c.dim == 3 ? intervals(norm(w.v), c.dx) : 0;
-      // Odd rows are shifted by half a spacing along the wall (staggered) and have one point fewer.
+      // Odd rows are shifted by half a spacing along the wall (staggered) and have one point fewer; a tile
+      // drops the far edge, which the periodic wrap makes the near one.
       const double s = (k % 2) ? 0.5 : 0.0;
-      const int mu = (k % 2) ? nu - 1 : nu, mv = (k % 2 && c.dim == 3) ? nv - 1 : nv;
+      const int less = (k % 2 || w.tile) ? 1 : 0;
+      const int mu = nu - less, mv = c.dim == 3 ? nv - less : nv;
       for (int j = 0; j <= mv; ++j)
         for (int i = 0; i <= mu; ++i) {
           Vec3 p = w.origin + ((i + s) / nu) * w.u - d * nrm;
           if (c.dim == 3) p += ((j + s) / nv) * w.v;
-          emit(p);
+          emit(p, nrm, d);
         }
       continue;
     }
@@ -72,10 +76,13 @@ void wall_points(const Wall& w, const SolverConfig& c, int layers, double spacin
     for (int a = 0; a < c.dim; ++a)
       if (B.max[a] < B.min[a]) { degenerate = true; }
     if (degenerate) break;  // a solid thinner than this row: the outer rows already close it
+    const double inward = w.type == WallType::Tank ? 1.0 : -1.0;  // the fluid side of a face at min
     for (int a = 0; a < c.dim; ++a) {
-      face_points(B, a, B.min[a], c, emit);
+      Vec3 n{};
+      n[a] = inward;
+      face_points(B, a, B.min[a], c, [&](const Vec3& p) { emit(p, n, d); });
       const bool open = w.type == WallType::Tank && w.open_top && a == up_axis(c.dim);
-      if (!open && B.max[a] > B.min[a]) face_points(B, a, B.max[a], c, emit);
+      if (!open && B.max[a] > B.min[a]) face_points(B, a, B.max[a], c, [&](const Vec3& p) { emit(p, -n, d); });
     }
   }
 }
@@ -109,7 +116,7 @@ ParticleCounts count_particles(const SolverConfig& cfg, const Geometry& geo) {
   std::unordered_set<PointKey, PointKeyHash> seen;
   const double q = 1e-3 * cfg.dx;
   for (const auto& w : geo.walls)
-    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p) {
+    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p, const Vec3&, double) {
       if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second) ++n.boundary;
     });
   return n;
@@ -137,9 +144,12 @@ Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
   std::unordered_set<PointKey, PointKeyHash> seen;
   const double q = 1e-3 * cfg.dx;
   for (const auto& w : geo.walls)
-    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p) {
-      if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second)
+    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p, const Vec3& n, double d) {
+      if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second) {
         P.add(p, Vec3{}, cfg.rho0, m, w.kind);
+        P.wall_normal.back() = n;
+        P.wall_depth.back() = d;
+      }
     });
   if (nf == 0 || nf == P.size()) return P;
 

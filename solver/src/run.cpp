@@ -111,6 +111,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   res.final_metrics = case_metrics(sim, scene.metrics);
   res.viscosity_cap_hits = sim.viscosity_cap_hits();
   res.viscosity_evaluations = sim.viscosity_evaluations();
+  res.viscous = sim.viscous_solve_stats();
   if (write) write_series_csv(opt.out_dir / "series.csv", res.series);
   return res;
 }

@@ -208,6 +208,15 @@ SceneLoad parse_scene(const json& doc) {
   c.material.bingham = {r.number("/material/cohesion", 0), r.number("/material/tan_phi", 0.87),
                         r.number("/material/plastic_viscosity", 1), r.number("/material/papanastasiou_m", 1000)};
   c.material.viscosity_cap = r.number("/material/viscosity_cap", 0);
+  c.material.treatment = r.get("/material/viscosity_treatment") == "implicit" ? ViscosityTreatment::Implicit
+                                                                              : ViscosityTreatment::Explicit;
+  c.material.viscous_operator = r.get("/material/viscous_operator") == "stress_tensor" ? ViscousOperator::StressTensor
+                                                                                      : ViscousOperator::Morris;
+  if (c.material.viscous_operator == ViscousOperator::StressTensor && c.material.treatment == ViscosityTreatment::Implicit)
+    r.fail("/material/viscous_operator", r.at("/material/viscous_operator"),
+           "stress_tensor is explicit only; the implicit treatment solves with the morris operator");
+  c.material.solver_tolerance = r.number("/material/solver_tolerance", 1e-4);
+  c.material.solver_max_iterations = static_cast<int>(r.number("/material/solver_max_iterations", 500));
   // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.
   const bool is_bingham = c.material.model == MaterialModel::BinghamMohrCoulomb;
   for (const char* k : {"cohesion", "tan_phi", "plastic_viscosity", "papanastasiou_m", "viscosity_cap"})
@@ -261,6 +270,7 @@ SceneLoad parse_scene(const json& doc) {
       w.origin = r.vec(base + "/origin");
       w.u = r.vec(base + "/u");
       w.flip = r.get(base + "/flip").get<bool>();
+      w.tile = r.get(base + "/tile").get<bool>();
       if (dim == 3) {
         if (!r.present(base + "/v")) r.fail(base + "/v", nullptr, "required in 3-D (second edge of the rectangle)");
         else w.v = r.vec(base + "/v");
@@ -300,10 +310,10 @@ SceneLoad parse_scene(const json& doc) {
     if (c.density_ratio_min >= c.density_ratio_max)
       r.fail("/stability/density_ratio_min", r.at("/stability/density_ratio_min"), "must be below density_ratio_max");
     for (int a = 0; a < dim; ++a)
-      if (c.periodic[a] && c.domain.max[a] - c.domain.min[a] < 3 * 2 * c.h())
+      if (c.periodic[a] && c.domain.max[a] - c.domain.min[a] < 3 * 2 * c.h() * (1 + kNeighborSkinFraction))
         r.fail("/domain/periodic/" + std::to_string(a), r.at("/domain/periodic"),
                "periodic axis spans " + std::to_string(c.domain.max[a] - c.domain.min[a]) +
-                   " m, needs at least 3 kernel supports (6h = " + std::to_string(6 * c.h()) + " m)");
+                   " m, needs at least 3 search radii (6.6h = " + std::to_string(6.6 * c.h()) + " m)");
     if (c.sound_speed == 0 && !(c.c0() > 0))
       r.fail("/fluid/sound_speed", nullptr, "c0 = factor*sqrt(2 g H) is 0 (no gravity or depth): give sound_speed");
     for (std::size_t i = 0; i < s.geometry.blocks.size(); ++i) {
@@ -370,7 +380,10 @@ std::string describe_scene(const Scene& s) {
   if (c.material.model == MaterialModel::BinghamMohrCoulomb)
     o << "bingham_mohr_coulomb (c = " << c.material.bingham.cohesion << " Pa, tan phi = " << c.material.bingham.tan_phi
       << ", mu_B = " << c.material.bingham.plastic_viscosity << " Pa s, m = " << c.material.bingham.m
-      << " s), explicit with mu_eq capped at " << c.viscosity_cap() << " Pa s.";
+      << " s), " << (c.material.treatment == ViscosityTreatment::Implicit
+                         ? std::string("implicit viscosity (CG)")
+                         : "explicit with mu_eq capped at " + std::to_string(c.viscosity_cap()) + " Pa s")
+      << ".";
   else if (c.material.viscosity > 0)
     o << "newtonian, mu = " << c.material.viscosity << " Pa s.";
   else

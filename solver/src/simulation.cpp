@@ -1,6 +1,7 @@
 #include "snowsph/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -19,7 +20,7 @@ std::string Diagnostic::message() const {
 
 namespace {
 constexpr int kReorderInterval = 25;   // least steps between renumberings along the cell order
-constexpr double kSkinFraction = 0.1;  // Verlet skin as a fraction of the support 2h
+constexpr double kSkinFraction = kNeighborSkinFraction;
 
 template <class T>
 void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
@@ -81,6 +82,8 @@ void Simulation::reorder_by_cell() {
   permute(P_.mass, order, sd);
   permute(P_.kind, order, sk);
   permute(P_.id, order, su);
+  permute(P_.wall_normal, order, sv);
+  permute(P_.wall_depth, order, sd);
   passive_.resize(P_.size());
   for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;
 }
@@ -107,7 +110,10 @@ void Simulation::evaluate() {
   const bool viscous = cfg_.material.viscous();
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
-  const double mu_cap = cfg_.viscosity_cap();
+  const bool implicit = cfg_.material.treatment == ViscosityTreatment::Implicit;
+  // The cap belongs to the explicit treatment; the implicit solve takes mu_eq as it is.
+  const double mu_cap = implicit ? std::numeric_limits<double>::infinity() : cfg_.viscosity_cap();
+  if (viscous) mu_.resize(n);
   std::int64_t capped = 0;
   double mu_max = viscous && !bingham ? mu : 0.0;
   if (viscous) tau_.resize(n);
@@ -120,6 +126,7 @@ void Simulation::evaluate() {
   const double g_mag = cfg_.g_magnitude();
   const Vec3 up = g_mag > 0 ? cfg_.gravity * (-1.0 / g_mag) : Vec3{};
   const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);  // linearised hydrostatic density difference per m
+  // (eta2 = 0.01 h^2 also guards the Morris viscous term below.)
 
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -129,6 +136,7 @@ void Simulation::evaluate() {
     rho_eff_[i] = r;
     p_rho2_[i] = p_[i] / (r * r);
   }
+
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
@@ -151,9 +159,13 @@ void Simulation::evaluate() {
         diffusion -= drho_dyn * Fij * r2 / (r2 + eta2) * (m[j] / rho[j]);
       }
       if (viscous) {
-        const double vol = m[j] / rho[j];
+        const double vol = m[j] / rho_eff_[j];
+        // Wall partners carry Morris' no-slip velocity (physics::no_slip_ratio); walls themselves are fixed.
+        const Vec3 vv_ij = P_.is_fluid(j) ? vij
+                           : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
+                                     : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * v[j];
         for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vij[a] * gw[b];
+          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vv_ij[a] * gw[b];
       }
     }
     drho_[i] = drho + dd_coef * diffusion;
@@ -166,6 +178,7 @@ void Simulation::evaluate() {
         if (mu_i > mu_cap) { mu_i = mu_cap; ++capped; }
         mu_max = std::max(mu_max, mu_i);
       }
+      mu_[i] = mu_i;
       tau_[i] = eps.scaled(mu_i);
     }
   }
@@ -176,6 +189,10 @@ void Simulation::evaluate() {
   // Pass 2: momentum for fluid particles; boundary particles stay fixed.
   const auto& av = cfg_.art_visc;
   const Vec3 g = cfg_.gravity;
+  // Explicit viscous force, in one of two forms (the implicit solve applies the Morris form after the step).
+  const bool viscous_force = viscous && !implicit;
+  const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
+  const bool morris_form = viscous_force && !tensor_form;
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
@@ -183,7 +200,7 @@ void Simulation::evaluate() {
     const double pi_r2 = p_rho2_[i];
     Vec3 a{};
     Sym3 ti;
-    if (viscous) ti = tau_[i].scaled(1.0 / (rho[i] * rho[i]));
+    if (tensor_form) ti = tau_[i].scaled(1.0 / (rho[i] * rho[i]));
     for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
       const std::uint32_t j = nl_.index[k];
       const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
@@ -193,7 +210,14 @@ void Simulation::evaluate() {
       const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
                                                           av.alpha, av.beta, av.epsilon);
       a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij)) * gw;
-      if (viscous) {
+      if (morris_form) {
+        // Morris et al. (1997) eq 30; a wall partner carries the no-slip velocity -(d_b/d_i) v_i.
+        const bool wall = !P_.is_fluid(j);
+        const double mu_sum = mu_[i] + (wall ? mu_[i] : mu_[j]);
+        const double k = m[j] * mu_sum / (rho[i] * rhoj) * kernel_.F(std::sqrt(r2)) * r2 / (r2 + eta2);
+        a += k * (wall ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi : vi - v[j]);
+      }
+      if (tensor_form) {
         const Sym3& tj = tau_[j];
         const double s = 1.0 / (rhoj * rhoj);
         const Sym3 sum{ti.xx + tj.xx * s, ti.yy + tj.yy * s, ti.zz + tj.zz * s,
@@ -221,7 +245,9 @@ bool Simulation::step() {
   }
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
-  const double nu = mu_max_ / cfg_.rho0;  // the largest viscosity at t^n (mu_eq is at most the cap)
+  // The largest viscosity at t^n (mu_eq is at most the cap); the implicit treatment has no viscous bound.
+  const bool implicit = cfg_.material.treatment == ViscosityTreatment::Implicit;
+  const double nu = implicit ? 0.0 : mu_max_ / cfg_.rho0;
   const double limits[3] = {h / (c0_ + vmax), amax > 0 ? std::sqrt(h / amax) : inf,
                             nu > 0 ? 0.125 * h * h / nu : inf};
   const int which = static_cast<int>(std::min_element(limits, limits + 3) - limits);
@@ -258,6 +284,12 @@ bool Simulation::step() {
     P_.x[i] = search_.wrap(2.0 * x_half - x0_[i]);
   }
 
+  if (implicit && cfg_.material.viscous() && !viscous_step(dt)) {
+    P_.x = x0_; P_.v = v0_; P_.rho = rho0_;
+    update_neighbors(false, true);
+    return false;
+  }
+
   const double t_new = t_ + dt;
   if (!check(steps_ + 1, t_new)) {
     // Roll back so that only finite, in-bounds states are ever visible.
@@ -272,6 +304,36 @@ bool Simulation::step() {
   dt_stats_.max = std::max(dt_stats_.max, dt);
   dt_stats_.sum += dt;
   ++dt_stats_.governed[which];
+  return true;
+}
+
+// Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
+// evaluation. The position takes half the velocity change, as for a constant deceleration over the step, so a
+// body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
+bool Simulation::viscous_step(double dt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  update_neighbors(false);
+  const std::size_t n = P_.size();
+  for (std::size_t i = 0; i < n; ++i) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+  v_explicit_ = P_.v;
+  const auto st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
+                                        cfg_.material.solver_max_iterations, threads_, P_.v);
+  auto& s = solve_stats_;
+  ++s.solves;
+  s.iterations += st.iterations;
+  s.max_iterations = std::max(s.max_iterations, st.iterations);
+  s.last_residual = st.residual;
+  s.max_residual = std::max(s.max_residual, st.residual);
+  s.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!st.converged) {
+    diag_ = Diagnostic{steps_ + 1, t_ + dt, -1, "viscous_solve_residual", st.residual,
+                       "CG converges to " + std::to_string(cfg_.material.solver_tolerance) + " within " +
+                           std::to_string(cfg_.material.solver_max_iterations) + " iterations"};
+    return false;
+  }
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i)
+    if (P_.is_fluid(i)) P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * (P_.v[i] - v_explicit_[i]));
   return true;
 }
 

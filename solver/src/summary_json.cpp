@@ -40,8 +40,21 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
       {"solver", {{"integrator", "predictor_corrector"}, {"kernel", "cubic_spline"}, {"dx_m", c.dx},
                   {"h_m", c.h()}, {"c0_m_s", c.c0()}, {"material", to_string(c.material.model)},
                   {"viscosity_Pa_s", c.material.viscosity}, {"boundary", "dynamic"},
-                  {"viscosity_treatment", c.material.model == MaterialModel::BinghamMohrCoulomb ? "explicit_cap" : "explicit"},
-                  {"viscosity_cap_Pa_s", c.material.model == MaterialModel::BinghamMohrCoulomb ? json(c.viscosity_cap()) : json(nullptr)},
+                  {"viscosity_treatment", !c.material.viscous() ? "none"
+                                          : c.material.treatment == ViscosityTreatment::Implicit ? "implicit"
+                                          : c.material.model == MaterialModel::BinghamMohrCoulomb ? "explicit_cap"
+                                                                                                  : "explicit"},
+                  {"viscosity_cap_Pa_s", c.material.model == MaterialModel::BinghamMohrCoulomb &&
+                                                 c.material.treatment == ViscosityTreatment::Explicit
+                                             ? json(c.viscosity_cap()) : json(nullptr)},
+                  {"viscous_solve", r.viscous.solves == 0 ? json(nullptr)
+                                    : json{{"solves", r.viscous.solves},
+                                           {"cg_iterations_mean", static_cast<double>(r.viscous.iterations) / r.viscous.solves},
+                                           {"cg_iterations_max", r.viscous.max_iterations},
+                                           {"final_residual", r.viscous.last_residual},
+                                           {"max_residual", r.viscous.max_residual},
+                                           {"seconds", r.viscous.seconds},
+                                           {"share_of_wall_time", r.wall_seconds > 0 ? r.viscous.seconds / r.wall_seconds : 0.0}}},
                   {"viscosity_cap_hit_fraction", r.viscosity_evaluations > 0
                                                      ? json(static_cast<double>(r.viscosity_cap_hits) / r.viscosity_evaluations)
                                                      : json(nullptr)}}},

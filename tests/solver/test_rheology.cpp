@@ -70,3 +70,39 @@ TEST(Rheology, BinghamColumnSlumpsLessThanInviscidAndReportsCap) {
   EXPECT_EQ(summary["solver"]["material"], "bingham_mohr_coulomb");
   EXPECT_EQ(summary["solver"]["viscosity_treatment"], "explicit_cap");
 }
+
+namespace {
+// Mean displacement along the slope (x) of an infinite layer, integrated from the mean velocity each step
+// (positions wrap on the periodic axis), and the largest single-particle speed seen at the end.
+struct Incline { double mean_displacement; bool completed; std::string diagnostic; std::int64_t cap_hits; double cg_mean; };
+Incline run_incline(const char* scene, const nlohmann::json& patch = nlohmann::json::object()) {
+  const snowsph::Scene s = snowsph::test::load_scene(scene, patch);
+  snowsph::Simulation sim(s.solver, snowsph::build_particles(s.solver, s.geometry), 2);
+  Incline r{0, true, "", 0, 0};
+  while (sim.time() < s.run.end_time) {
+    if (!sim.step()) { r.completed = false; r.diagnostic = sim.diagnostic()->message(); break; }
+    double mv = 0;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i)
+      if (sim.particles().is_fluid(i)) mv += sim.particles().v[i].x;
+    r.mean_displacement += mv / static_cast<double>(sim.fluid_count()) * sim.last_dt();
+  }
+  r.cap_hits = sim.viscosity_cap_hits();
+  const auto& st = sim.viscous_solve_stats();
+  r.cg_mean = st.solves ? static_cast<double>(st.iterations) / st.solves : 0;
+  return r;
+}
+}  // namespace
+
+// Kato snow (tan phi = 0.87, friction angle 41 deg, c = 0, m = 1000 s), 0.1 m deep, implicit viscosity with no
+// cap: held at 30 deg (creep below 1 mm in 1 s), flowing at 60 deg.
+TEST(Rheology, YieldOnAnInclineImplicit) {
+  const Incline held = run_incline("incline-30-2d.json");
+  const Incline flows = run_incline("incline-60-2d.json");
+  std::printf("incline, implicit, m = 1000 s: 30 deg moves %.3e m in 1 s (CG %.1f it/step), 60 deg moves %.3f m\n",
+              held.mean_displacement, held.cg_mean, flows.mean_displacement);
+  ASSERT_TRUE(held.completed) << held.diagnostic;
+  ASSERT_TRUE(flows.completed) << flows.diagnostic;
+  EXPECT_LT(std::abs(held.mean_displacement), 1e-3);
+  EXPECT_GT(flows.mean_displacement, 0.1);
+  EXPECT_EQ(held.cap_hits, 0);
+}

@@ -69,7 +69,7 @@ TEST(SceneJson, CrossFieldChecks) {
   s["domain"]["max"] = {0.05, 1};
   s["fluid_blocks"][0] = {{"min", {0.0, 0.1}}, {"max", {0.04, 0.3}}};
   l = parse_scene(s);
-  EXPECT_TRUE(has(l, "/domain/periodic/0", "6h"));
+  EXPECT_TRUE(has(l, "/domain/periodic/0", "6.6h"));
 }
 
 TEST(SceneJson, MalformedJson) {

@@ -13,7 +13,7 @@ using namespace snowsph;
 namespace {
 // u_x = U sin(2 pi y / L) decays as exp(-nu k^2 t), k = 2 pi / L.
 struct ShearWave { double measured, exact; };
-ShearWave shear_wave(int n, double t_end) {
+ShearWave shear_wave(int n, double t_end, ViscousOperator op) {
   SolverConfig c;
   c.dim = 2;
   c.dx = 1.0 / n;
@@ -21,6 +21,7 @@ ShearWave shear_wave(int n, double t_end) {
   c.rho0 = 1;
   c.sound_speed = 1.0;
   c.material.viscosity = 0.01;  // nu = 0.01 m^2/s
+  c.material.viscous_operator = op;
   c.art_visc.alpha = 0;
   c.art_visc.beta = 0;
   c.domain = {{0, 0, 0}, {1, 1, 0}};
@@ -44,10 +45,13 @@ ShearWave shear_wave(int n, double t_end) {
 }  // namespace
 
 TEST(Viscous, ShearWaveDecayRate) {
-  const auto r = shear_wave(40, 1.0);
-  const double err = std::abs(r.measured - r.exact) / r.exact;
-  std::printf("shear wave, 40x40, t = 1 s: amplitude %.4e vs exact %.4e, relative error %.4f\n", r.measured, r.exact, err);
-  EXPECT_LT(err, 0.05);
+  for (const auto op : {ViscousOperator::StressTensor, ViscousOperator::Morris}) {
+    const auto r = shear_wave(40, 1.0, op);
+    const double err = std::abs(r.measured - r.exact) / r.exact;
+    std::printf("shear wave, 40x40, t = 1 s, %s operator: amplitude %.4e vs exact %.4e, relative error %.4f\n",
+                op == ViscousOperator::Morris ? "morris" : "stress_tensor", r.measured, r.exact, err);
+    EXPECT_LT(err, 0.05);
+  }
 }
 
 TEST(Simulation, TwoSimulationsWithDifferentHSideBySide) {

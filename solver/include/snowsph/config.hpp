@@ -1,6 +1,7 @@
 // The solver's typed configuration: everything the numerical core needs, already validated (scene_json.cpp
 // turns a scene file into this; the core never sees JSON). Units are SI and stated beside each field.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -30,15 +31,34 @@ inline const char* to_string(MaterialModel m) {
   return m == MaterialModel::Newtonian ? "newtonian" : "bingham_mohr_coulomb";
 }
 
+// How the viscous term is integrated. explicit: in the force pass (stress-tensor form, eq 25-28), with mu_eq
+// capped for bingham_mohr_coulomb and the time step bounded by 0.125 h^2 rho / mu. implicit: a backward-Euler
+// solve each step (implicit_viscosity.hpp), mu_eq uncapped, the time step free of the viscous bound.
+enum class ViscosityTreatment { Explicit, Implicit };
+inline const char* to_string(ViscosityTreatment t) { return t == ViscosityTreatment::Explicit ? "explicit" : "implicit"; }
+
+// The SPH form of the viscous force. morris: Morris, Fox & Zhu (1997) eq 30, with their no-slip wall
+// extrapolation; the implicit solve uses the same operator. stress_tensor: the paper's eq 25 with the stress
+// mu eps from the velocity gradient (eq 26-28); explicit only, and inaccurate next to walls (docs/validation.md).
+enum class ViscousOperator { Morris, StressTensor };
+
 struct Material {
   MaterialModel model = MaterialModel::Newtonian;
+  ViscosityTreatment treatment = ViscosityTreatment::Explicit;
+  ViscousOperator viscous_operator = ViscousOperator::Morris;
+  double solver_tolerance = 1e-4;  // implicit: CG relative residual (of the step's momentum scale)
+  int solver_max_iterations = 500; // implicit: a solve that needs more stops the run as unstable
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
-  // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the viscosity whose viscous time-step
-  // limit equals the sound-speed limit, 0.125 h rho0 c0, so the cap never shrinks dt below the Courant dt.
+  // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the larger of 0.125 h rho0 c0 (the
+  // viscosity whose viscous time-step limit equals the sound-speed limit) and 10 mu_B.
   double viscosity_cap = 0.0;
   bool viscous() const { return model == MaterialModel::BinghamMohrCoulomb || viscosity > 0; }
 };
+
+// The neighbour list's Verlet skin as a fraction of the support 2h (simulation.cpp): the search radius is
+// 2h (1 + skin), so a periodic axis must span at least 3 such radii.
+constexpr double kNeighborSkinFraction = 0.1;
 
 struct SolverConfig {
   int dim = 3;
@@ -64,7 +84,8 @@ struct SolverConfig {
   double c0() const { return sound_speed > 0 ? sound_speed : sound_speed_factor * std::sqrt(2.0 * g_magnitude() * reference_depth); }
   double tait_B() const { return c0() * c0() * rho0 / gamma; }
   double viscosity_cap() const {
-    return material.viscosity_cap > 0 ? material.viscosity_cap : 0.125 * h() * rho0 * c0();
+    if (material.viscosity_cap > 0) return material.viscosity_cap;
+    return std::max(0.125 * h() * rho0 * c0(), 10.0 * material.bingham.plastic_viscosity);
   }
   double particle_mass() const { return rho0 * (dim == 2 ? dx * dx : dx * dx * dx); }
 };

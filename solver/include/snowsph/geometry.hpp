@@ -26,6 +26,7 @@ struct Wall {
   bool open_top = true;  // Tank only: no wall on the top face (the face against gravity's axis)
   Vec3 origin, u, v;     // Rectangle: corner and edge vectors (v unused in 2-D), m
   bool flip = false;     // Rectangle: the fluid side is +n, n = u x v (3-D) or u rotated +90 deg (2-D); flip: -n
+  bool tile = false;     // Rectangle: one tile of a periodic axis, so no points on the far edges
   Kind kind = Kind::Wall;
 };
 

@@ -17,12 +17,17 @@ struct Particles {
   std::vector<double> mass;        // kg
   std::vector<Kind> kind;
   std::vector<std::uint32_t> id;   // original index, stable under reordering
+  // Wall particles: unit normal of their wall face (towards the fluid) and depth behind the face, m; used to
+  // extrapolate no-slip velocities for the viscous terms (Morris, Fox & Zhu 1997). Zero for fluid.
+  std::vector<Vec3> wall_normal;
+  std::vector<double> wall_depth;
 
   std::size_t size() const { return x.size(); }
   bool is_fluid(std::size_t i) const { return kind[i] == Kind::Fluid; }
   void add(const Vec3& pos, const Vec3& vel, double density, double m, Kind k) {
     id.push_back(static_cast<std::uint32_t>(x.size()));
     x.push_back(pos); v.push_back(vel); rho.push_back(density); mass.push_back(m); kind.push_back(k);
+    wall_normal.push_back(Vec3{}); wall_depth.push_back(0.0);
   }
   std::size_t count(Kind k) const {
     std::size_t n = 0;

@@ -41,4 +41,15 @@ inline Sym3 deviatoric_strain_rate(const double G[3][3], int dim) {
   return e;
 }
 
+// No-slip for the viscous terms, Morris, Fox & Zhu (1997) section 3.3: a wall particle b seen from fluid
+// particle i carries the artificial velocity v_b = -(d_b / d_i) v_i (wall velocity 0), d_b its depth behind
+// the wall face and d_i the fluid particle's height above it, so the pair's velocity difference is
+// (1 + d_b/d_i) v_i and the profile extrapolates to zero at the face. The ratio is capped at 1.5 (Morris'
+// beta_max) for fluid close to the wall. d = x_i - x_b.
+inline double no_slip_ratio(const Vec3& n_b, double depth_b, const Vec3& d) {
+  const double d_i = dot(n_b, d) - depth_b;  // height of i above the face
+  constexpr double beta_max = 1.5;
+  return d_i > depth_b / beta_max ? depth_b / d_i : beta_max;
+}
+
 }  // namespace snowsph::physics

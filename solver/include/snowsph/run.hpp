@@ -55,6 +55,7 @@ struct RunResult {
   double initial_mass = 0, final_mass = 0;  // kg, fluid
   NamedValues final_metrics;     // the case metrics at the end
   std::int64_t viscosity_cap_hits = 0, viscosity_evaluations = 0;  // explicit-cap statistics
+  Simulation::SolveStats viscous;  // implicit-viscosity statistics
   std::vector<NamedValues> series;  // the series.csv rows
   std::vector<std::string> frames;  // written VTK files, relative to out_dir
 };

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "snowsph/config.hpp"
+#include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/kernel.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
@@ -71,6 +72,13 @@ class Simulation {
   std::int64_t viscosity_cap_hits() const { return cap_hits_; }
   std::int64_t viscosity_evaluations() const { return mu_evals_; }
   double max_viscosity() const { return mu_max_; }  // Pa s, at the last evaluation
+  // Implicit viscosity statistics: solves, CG iterations (sum, max), last residual, seconds in the solve.
+  struct SolveStats {
+    std::int64_t solves = 0, iterations = 0;
+    int max_iterations = 0;
+    double last_residual = 0, max_residual = 0, seconds = 0;
+  };
+  const SolveStats& viscous_solve_stats() const { return solve_stats_; }
 
  private:
   void evaluate();            // rates drho_, acc_ at the current state
@@ -79,6 +87,8 @@ class Simulation {
   // `force`); renumbers particles first when `allow_reorder` and enough steps have passed.
   void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
+  bool viscous_step(double dt);
+  void wall_ghost_velocities(std::vector<Vec3>& out) const;  // implicit viscosity after the explicit step; false: did not converge
 
   SolverConfig cfg_;
   CubicSplineKernel kernel_;
@@ -106,6 +116,10 @@ class Simulation {
   std::vector<Vec3> acc_;
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
+  std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
+  std::vector<Vec3> v_explicit_;
+  ImplicitViscositySolver viscous_solver_;
+  SolveStats solve_stats_;
   double mu_max_ = 0;
   std::vector<Vec3> x0_, v0_;
   std::vector<double> rho0_;

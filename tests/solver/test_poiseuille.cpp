@@ -1,0 +1,111 @@
+// Plane Poiseuille flows against their analytic solutions (../shared/reference/README.md):
+// Newtonian start-up (Morris, Fox & Zhu 1997) and steady Bingham flow with a plug (GPUSPH's parameter set),
+// with the explicit and the implicit viscosity treatments.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <numbers>
+
+#include "scene_fixture.hpp"
+#include "snowsph/simulation.hpp"
+
+using namespace snowsph;
+using nlohmann::json;
+
+namespace {
+
+// Morris et al. (1997): plates at y = 0 and L, body force F, kinematic viscosity nu, at rest at t = 0.
+double morris_u(double y, double t) {
+  const double L = 1e-3, nu = 1e-6, F = 1e-4, pi = std::numbers::pi;
+  double u = F / (2 * nu) * y * (L - y);
+  for (int n = 0; n < 200; ++n) {
+    const double k = 2 * n + 1;
+    u -= 4 * F * L * L / (nu * pi * pi * pi * k * k * k) * std::sin(k * pi * y / L) * std::exp(-k * k * pi * pi * nu * t / (L * L));
+  }
+  return u;
+}
+
+// Bingham Poiseuille, walls at y = +-H: plug |y| <= y0 = tau_y / G.
+double bingham_u(double y) {
+  const double G = 0.05, mu = 0.1, ty = 0.0125, H = 0.5, y0 = ty / G, a = std::abs(y);
+  if (a <= y0) return G / (2 * mu) * (H - y0) * (H - y0);
+  return G / (2 * mu) * (H * H - y * y) - ty / mu * (H - a);
+}
+
+// Relative L2 error of u_x over the fluid particles against exact(y).
+double profile_error(const Simulation& sim, const std::function<double(double)>& exact) {
+  double num = 0, den = 0;
+  const auto& P = sim.particles();
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    if (!P.is_fluid(i)) continue;
+    const double u = exact(P.x[i].y);
+    num += (P.v[i].x - u) * (P.v[i].x - u);
+    den += u * u;
+  }
+  return std::sqrt(num / den);
+}
+
+// Steps `scene` and returns the profile error at each of `times` (the first step at or after each).
+std::vector<double> errors_at(Simulation& sim, const std::vector<double>& times,
+                              const std::function<double(double, double)>& exact) {
+  std::vector<double> out;
+  for (double t : times) {
+    while (sim.time() < t) {
+      if (!sim.step()) {
+        ADD_FAILURE() << sim.diagnostic()->message();
+        return out;
+      }
+    }
+    out.push_back(profile_error(sim, [&](double y) { return exact(y, sim.time()); }));
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Poiseuille, NewtonianStartUpExplicit) {
+  const Scene s = snowsph::test::load_scene("poiseuille-newtonian-2d.json");
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const std::vector<double> times{0.0225, 0.045, 0.1125, 0.225, 1.0};
+  const auto err = errors_at(sim, times, morris_u);
+  ASSERT_EQ(err.size(), times.size());
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    std::printf("Newtonian Poiseuille, explicit, L/dx = 40: t = %.4f s  relative L2 error %.4f\n", times[k], err[k]);
+    EXPECT_LE(err[k], 0.02) << "t = " << times[k];
+  }
+}
+
+TEST(Poiseuille, NewtonianStartUpImplicit) {
+  // Backward Euler at the sound-speed time step (about 200 times the explicit viscous limit): first order in
+  // time, so the start-up is less accurate than the steady state; the steady profile must meet 2 %.
+  const Scene s = snowsph::test::load_scene("poiseuille-newtonian-2d.json",
+                                            {{"material", {{"viscosity_treatment", "implicit"}}}});
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const std::vector<double> times{0.0225, 0.225, 1.0};
+  const auto err = errors_at(sim, times, morris_u);
+  ASSERT_EQ(err.size(), times.size());
+  const auto& st = sim.viscous_solve_stats();
+  for (std::size_t k = 0; k < times.size(); ++k)
+    std::printf("Newtonian Poiseuille, implicit, L/dx = 40: t = %.4f s  relative L2 error %.4f\n", times[k], err[k]);
+  std::printf("  %lld steps, CG iterations mean %.1f max %d\n", static_cast<long long>(sim.steps()),
+              static_cast<double>(st.iterations) / st.solves, st.max_iterations);
+  EXPECT_LE(err.back(), 0.02);
+  EXPECT_LE(err.front(), 0.05);
+}
+
+TEST(Poiseuille, BinghamSteadyImplicit) {
+  const Scene s = snowsph::test::load_scene("poiseuille-bingham-2d.json");
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const auto err = errors_at(sim, {s.run.end_time}, [](double y, double) { return bingham_u(y); });
+  ASSERT_EQ(err.size(), 1u);
+  double plug = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < sim.particles().size(); ++i)
+    if (sim.particles().is_fluid(i) && std::abs(sim.particles().x[i].y) < 0.1) { plug += sim.particles().v[i].x; ++n; }
+  plug /= n;
+  std::printf("Bingham Poiseuille, implicit, H/dx = 20, t = %.1f s: relative L2 error %.4f, plug speed %.6f m/s "
+              "(exact 0.015625, error %+.2f %%)\n", sim.time(), err[0], plug, 100 * (plug / 0.015625 - 1));
+  EXPECT_LE(err[0], 0.05);
+  EXPECT_EQ(sim.viscosity_cap_hits(), 0);  // the implicit treatment takes mu_eq uncapped
+}
