@@ -23,6 +23,34 @@ void ImplicitViscositySolver::apply(const Particles& P, const NeighborList& nl, 
   }
 }
 
+void ImplicitViscositySolver::precondition(const Particles& P, const NeighborList& nl, int threads) {
+  const std::size_t n = P.size();
+  if (pc_ == Preconditioner::Jacobi) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) z_[i] = P.is_fluid(i) ? r_[i] * (1.0 / diag_[i]) : Vec3{};
+    return;
+  }
+  // Forward sweep (D + L) y = r, then backward (D + U) z = D y; off-diagonal entries are -c_ij.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!P.is_fluid(i)) { z_[i] = Vec3{}; continue; }
+    Vec3 s = r_[i];
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl.index[k];
+      if (j < i && P.is_fluid(j)) s += coef_[k] * z_[j];
+    }
+    z_[i] = s * (1.0 / diag_[i]);
+  }
+  for (std::size_t i = n; i-- > 0;) {
+    if (!P.is_fluid(i)) continue;
+    Vec3 s{};
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl.index[k];
+      if (j > i && P.is_fluid(j)) s += coef_[k] * z_[j];
+    }
+    z_[i] += s * (1.0 / diag_[i]);
+  }
+}
+
 ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const NeighborList& nl,
                                                  const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
                                                  const std::vector<double>& mu, const std::vector<double>& rho_eff,
@@ -64,12 +92,12 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 
   // Preconditioned CG, one scalar system per component, warm-started from v itself.
   apply(P, nl, v, q_, threads);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) r_[i] = P.is_fluid(i) ? b_[i] - q_[i] : Vec3{};
+  precondition(P, nl, threads);
   double rz[3] = {0, 0, 0}, rr[3] = {0, 0, 0};
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz[:3], rr[:3])
   for (std::size_t i = 0; i < n; ++i) {
-    if (!P.is_fluid(i)) { r_[i] = z_[i] = p_[i] = Vec3{}; continue; }
-    r_[i] = b_[i] - q_[i];
-    z_[i] = r_[i] * (1.0 / diag_[i]);  // Jacobi
     p_[i] = z_[i];
     for (int c = 0; c < 3; ++c) { rz[c] += r_[i][c] * z_[i][c]; rr[c] += r_[i][c] * r_[i][c]; }
   }
@@ -82,17 +110,19 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       for (int c = 0; c < 3; ++c) pq[c] += p_[i][c] * q_[i][c];
     double alpha[3];
     for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
-    double rz_new[3] = {0, 0, 0}, rr_new[3] = {0, 0, 0};
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz_new[:3], rr_new[:3])
+#pragma omp parallel for num_threads(threads) schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       if (!P.is_fluid(i)) continue;
       for (int c = 0; c < 3; ++c) {
         v[i][c] += alpha[c] * p_[i][c];
         r_[i][c] -= alpha[c] * q_[i][c];
       }
-      z_[i] = r_[i] * (1.0 / diag_[i]);
-      for (int c = 0; c < 3; ++c) { rz_new[c] += r_[i][c] * z_[i][c]; rr_new[c] += r_[i][c] * r_[i][c]; }
     }
+    precondition(P, nl, threads);
+    double rz_new[3] = {0, 0, 0}, rr_new[3] = {0, 0, 0};
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz_new[:3], rr_new[:3])
+    for (std::size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) { rz_new[c] += r_[i][c] * z_[i][c]; rr_new[c] += r_[i][c] * r_[i][c]; }
     double beta[3];
     for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
 #pragma omp parallel for num_threads(threads) schedule(static)

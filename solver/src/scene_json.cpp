@@ -216,6 +216,8 @@ SceneLoad parse_scene(const json& doc) {
     r.fail("/material/viscous_operator", r.at("/material/viscous_operator"),
            "stress_tensor is explicit only; the implicit treatment solves with the morris operator");
   c.material.solver_tolerance = r.number("/material/solver_tolerance", 1e-4);
+  c.material.solver_picard_iterations = static_cast<int>(r.number("/material/solver_picard_iterations", 1));
+  c.material.solver_sgs = r.get("/material/solver_preconditioner") == "symmetric_gauss_seidel";
   c.material.solver_max_iterations = static_cast<int>(r.number("/material/solver_max_iterations", 500));
   // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.
   const bool is_bingham = c.material.model == MaterialModel::BinghamMohrCoulomb;

@@ -42,6 +42,8 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   n_fluid_ = P_.count(Kind::Fluid);
   dt_stats_.min = std::numeric_limits<double>::infinity();
   skin_ = 2.0 * cfg.h() * kSkinFraction;
+  viscous_solver_.set_preconditioner(cfg.material.solver_sgs ? Preconditioner::SymmetricGaussSeidel
+                                                             : Preconditioner::Jacobi);
   for (auto& x : P_.x) x = search_.wrap(x);
   update_neighbors(true, true);
 }
@@ -101,6 +103,28 @@ double Simulation::mean_neighbors() const {
   return static_cast<double>(s) / static_cast<double>(n_fluid_);
 }
 
+// Deviatoric strain rate at particle i from the SPH velocity gradient (eq 26-28) of the field vel:
+// G_ab = -sum_j V_j (v_i - v_j)_a (grad_i W_ij)_b. Wall partners carry Morris' no-slip velocity
+// (physics::no_slip_ratio); walls themselves are fixed.
+Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const {
+  double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  const bool periodic = search_.any_periodic();
+  const bool fluid_i = P_.is_fluid(i);
+  const Vec3 xi = P_.x[i], vi = vel[i];
+  for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+    const std::uint32_t j = nl_.index[k];
+    const Vec3 d = periodic ? search_.displacement(xi, P_.x[j]) : xi - P_.x[j];
+    const Vec3 gw = kernel_.F(std::sqrt(dot(d, d))) * d;
+    const double vol = P_.mass[j] / rho_eff_[j];
+    const Vec3 vij = P_.is_fluid(j) ? vi - vel[j]
+                     : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
+                               : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * vel[j];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) G[a][b] -= vol * vij[a] * gw[b];
+  }
+  return physics::deviatoric_strain_rate(G, cfg_.dim);
+}
+
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
 void Simulation::evaluate() {
   const std::size_t n = P_.size();
@@ -119,7 +143,6 @@ void Simulation::evaluate() {
   if (viscous) tau_.resize(n);
   const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
   const bool periodic = search_.any_periodic();
-  const int dim = cfg_.dim;
   const double delta = cfg_.density_diffusion.delta;
   const double dd_coef = 2.0 * delta * h * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
   const double eta2 = 0.01 * h * h;
@@ -142,7 +165,6 @@ void Simulation::evaluate() {
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
   for (std::size_t i = 0; i < n; ++i) {
     double drho = 0, diffusion = 0;
-    double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     const Vec3 xi = x[i], vi = v[i];
     const bool fluid_i = P_.is_fluid(i);
     for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
@@ -158,19 +180,10 @@ void Simulation::evaluate() {
         const double drho_dyn = (rho[j] - rho[i]) - rhoH_coef * dot(up, d);
         diffusion -= drho_dyn * Fij * r2 / (r2 + eta2) * (m[j] / rho[j]);
       }
-      if (viscous) {
-        const double vol = m[j] / rho_eff_[j];
-        // Wall partners carry Morris' no-slip velocity (physics::no_slip_ratio); walls themselves are fixed.
-        const Vec3 vv_ij = P_.is_fluid(j) ? vij
-                           : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
-                                     : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * v[j];
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vv_ij[a] * gw[b];
-      }
     }
     drho_[i] = drho + dd_coef * diffusion;
     if (viscous) {
-      const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
+      const Sym3 eps = strain_rate(i, v);
       double mu_i = mu;
       if (bingham) {
         // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11), then the cap.
@@ -316,14 +329,28 @@ bool Simulation::viscous_step(double dt) {
   const std::size_t n = P_.size();
   for (std::size_t i = 0; i < n; ++i) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
   v_explicit_ = P_.v;
-  const auto st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
-                                        cfg_.material.solver_max_iterations, threads_, P_.v);
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
+  ViscousSolveStats st;
   auto& s = solve_stats_;
-  ++s.solves;
-  s.iterations += st.iterations;
-  s.max_iterations = std::max(s.max_iterations, st.iterations);
-  s.last_residual = st.residual;
-  s.max_residual = std::max(s.max_residual, st.residual);
+  for (int pass = 0; pass < outer; ++pass) {
+    if (pass > 0) {
+      // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
+      // explicit velocities. Without it mu_eq lags by half a step and yield depends on dt.
+#pragma omp parallel for num_threads(threads_) schedule(static)
+      for (std::size_t i = 0; i < n; ++i)
+        mu_[i] = cfg_.material.bingham.viscosity(rheology::shear_rate(strain_rate(i, P_.v)), p_[i]);
+      P_.v = v_explicit_;
+    }
+    st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
+                               cfg_.material.solver_max_iterations, threads_, P_.v);
+    ++s.solves;
+    s.iterations += st.iterations;
+    s.max_iterations = std::max(s.max_iterations, st.iterations);
+    s.last_residual = st.residual;
+    s.max_residual = std::max(s.max_residual, st.residual);
+    if (!st.converged) break;
+  }
   s.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!st.converged) {
     diag_ = Diagnostic{steps_ + 1, t_ + dt, -1, "viscous_solve_residual", st.residual,

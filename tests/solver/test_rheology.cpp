@@ -106,3 +106,15 @@ TEST(Rheology, YieldOnAnInclineImplicit) {
   EXPECT_GT(flows.mean_displacement, 0.1);
   EXPECT_EQ(held.cap_hits, 0);
 }
+
+// A solve that cannot converge within its iteration budget stops the run as unstable, with the residual
+// named, and leaves the last good state.
+TEST(Rheology, UnconvergedViscousSolveStopsTheRun) {
+  const auto s = snowsph::test::load_scene("incline-30-2d.json", {{"material", {{"solver_max_iterations", 1},
+                                                                                {"solver_tolerance", 1e-10}}}});
+  const auto res = run_scene(s, {});
+  ASSERT_EQ(res.status, snowsph::RunStatus::Unstable);
+  EXPECT_EQ(res.diagnostic->quantity, "viscous_solve_residual");
+  EXPECT_GT(res.diagnostic->value, 1e-10);
+  EXPECT_EQ(res.steps, 0);
+}

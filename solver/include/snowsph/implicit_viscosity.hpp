@@ -26,8 +26,14 @@ struct ViscousSolveStats {
   bool converged = true;
 };
 
+// jacobi: z = D^-1 r (parallel). sgs: symmetric Gauss-Seidel, z = (D+U)^-1 D (D+L)^-1 r, one forward and one
+// backward sweep along the particle order (serial; no set-up, so nothing to amortise or rebuild).
+enum class Preconditioner { Jacobi, SymmetricGaussSeidel };
+
 class ImplicitViscositySolver {
  public:
+  explicit ImplicitViscositySolver(Preconditioner pc = Preconditioner::Jacobi) : pc_(pc) {}
+  void set_preconditioner(Preconditioner pc) { pc_ = pc; }
   // Solves for the fluid velocities in v (in: right-hand side, the velocities after the explicit step; out:
   // the solution). Converged when every component's residual norm |M v* - M v|_2 is below
   // tol * sqrt(sum_i (m_i |v_i|)^2), the step's own momentum scale (floored so a fluid at rest needs no work).
@@ -39,6 +45,8 @@ class ImplicitViscositySolver {
  private:
   void apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, std::vector<Vec3>& out,
              int threads) const;
+  void precondition(const Particles& P, const NeighborList& nl, int threads);  // z_ = M^-1 r_
+  Preconditioner pc_;
   std::vector<double> coef_, diag_;
   std::vector<Vec3> b_, r_, z_, p_, q_;
 };

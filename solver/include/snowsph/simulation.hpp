@@ -88,6 +88,7 @@ class Simulation {
   void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
   bool viscous_step(double dt);
+  Sym3 strain_rate(std::size_t i, const std::vector<Vec3>& vel) const;
   void wall_ghost_velocities(std::vector<Vec3>& out) const;  // implicit viscosity after the explicit step; false: did not converge
 
   SolverConfig cfg_;
