@@ -217,6 +217,7 @@ SceneLoad parse_scene(const json& doc) {
            "stress_tensor is explicit only; the implicit treatment solves with the morris operator");
   c.material.solver_tolerance = r.number("/material/solver_tolerance", 1e-4);
   c.material.solver_picard_iterations = static_cast<int>(r.number("/material/solver_picard_iterations", 1));
+  c.material.solver_picard_tolerance = r.number("/material/solver_picard_tolerance", 1e-3);
   c.material.solver_sgs = r.get("/material/solver_preconditioner") == "symmetric_gauss_seidel";
   c.material.solver_max_iterations = static_cast<int>(r.number("/material/solver_max_iterations", 500));
   // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.

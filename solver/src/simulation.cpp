@@ -333,6 +333,8 @@ bool Simulation::viscous_step(double dt) {
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
   ViscousSolveStats st;
   auto& s = solve_stats_;
+  const double picard_tol = cfg_.material.solver_picard_tolerance;
+  int passes = 0;
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -340,17 +342,34 @@ bool Simulation::viscous_step(double dt) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
       for (std::size_t i = 0; i < n; ++i)
         mu_[i] = cfg_.material.bingham.viscosity(rheology::shear_rate(strain_rate(i, P_.v)), p_[i]);
+      v_picard_ = P_.v;
       P_.v = v_explicit_;
     }
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, P_.v);
+    ++passes;
     ++s.solves;
     s.iterations += st.iterations;
     s.max_iterations = std::max(s.max_iterations, st.iterations);
     s.last_residual = st.residual;
     s.max_residual = std::max(s.max_residual, st.residual);
     if (!st.converged) break;
+    if (pass > 0 && picard_tol > 0) {
+      // Converged when the velocities moved less than picard_tol of their own size since the last pass.
+      double dv2 = 0, v2 = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : dv2, v2)
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!P_.is_fluid(i)) continue;
+        const Vec3 d = P_.v[i] - v_picard_[i];
+        dv2 += dot(d, d);
+        v2 += dot(P_.v[i], P_.v[i]);
+      }
+      if (dv2 <= picard_tol * picard_tol * v2) break;
+    }
   }
+  ++s.steps;
+  s.picard_passes += passes;
+  s.max_picard_passes = std::max(s.max_picard_passes, passes);
   s.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!st.converged) {
     diag_ = Diagnostic{steps_ + 1, t_ + dt, -1, "viscous_solve_residual", st.residual,

@@ -49,6 +49,8 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
                                              ? json(c.viscosity_cap()) : json(nullptr)},
                   {"viscous_solve", r.viscous.solves == 0 ? json(nullptr)
                                     : json{{"solves", r.viscous.solves},
+                                           {"picard_passes_mean", r.viscous.steps ? static_cast<double>(r.viscous.picard_passes) / r.viscous.steps : 0.0},
+                                           {"picard_passes_max", r.viscous.max_picard_passes},
                                            {"preconditioner", c.material.solver_sgs ? "symmetric_gauss_seidel" : "jacobi"},
                                            {"cg_iterations_mean", static_cast<double>(r.viscous.iterations) / r.viscous.solves},
                                            {"cg_iterations_max", r.viscous.max_iterations},

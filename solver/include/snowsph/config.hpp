@@ -48,7 +48,8 @@ struct Material {
   ViscousOperator viscous_operator = ViscousOperator::Morris;
   double solver_tolerance = 1e-4;  // implicit: CG relative residual (of the step's momentum scale)
   int solver_max_iterations = 500; // implicit: a solve that needs more stops the run as unstable
-  int solver_picard_iterations = 1;  // implicit bingham: solves per step, mu_eq re-evaluated between them
+  int solver_picard_iterations = 1;  // implicit bingham: most solves per step, mu_eq re-evaluated between them
+  double solver_picard_tolerance = 1e-3;  // stop re-solving when the velocities change less than this, relative
   bool solver_sgs = false;         // implicit: symmetric Gauss-Seidel instead of Jacobi preconditioning
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters

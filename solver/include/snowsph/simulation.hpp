@@ -74,8 +74,8 @@ class Simulation {
   double max_viscosity() const { return mu_max_; }  // Pa s, at the last evaluation
   // Implicit viscosity statistics: solves, CG iterations (sum, max), last residual, seconds in the solve.
   struct SolveStats {
-    std::int64_t solves = 0, iterations = 0;
-    int max_iterations = 0;
+    std::int64_t steps = 0, solves = 0, iterations = 0, picard_passes = 0;
+    int max_iterations = 0, max_picard_passes = 0;
     double last_residual = 0, max_residual = 0, seconds = 0;
   };
   const SolveStats& viscous_solve_stats() const { return solve_stats_; }
@@ -118,7 +118,7 @@ class Simulation {
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
-  std::vector<Vec3> v_explicit_;
+  std::vector<Vec3> v_explicit_, v_picard_;
   ImplicitViscositySolver viscous_solver_;
   SolveStats solve_stats_;
   double mu_max_ = 0;
