@@ -118,3 +118,14 @@ TEST(Rheology, UnconvergedViscousSolveStopsTheRun) {
   EXPECT_GT(res.diagnostic->value, 1e-10);
   EXPECT_EQ(res.steps, 0);
 }
+
+// Re-evaluating mu_eq from the solved velocities (Picard passes) removes the lag that lets a held layer creep:
+// with 4 passes the 30 deg layer must creep less than half as far as with 1.
+TEST(Rheology, PicardPassesReduceCreep) {
+  const Incline one = run_incline("incline-30-2d.json");
+  const Incline four = run_incline("incline-30-2d.json", {{"material", {{"solver_picard_iterations", 4}}}});
+  std::printf("incline 30 deg creep in 1 s: 1 pass %.3e m, 4 Picard passes %.3e m\n", one.mean_displacement,
+              four.mean_displacement);
+  ASSERT_TRUE(four.completed) << four.diagnostic;
+  EXPECT_LT(std::abs(four.mean_displacement), 0.5 * std::abs(one.mean_displacement));
+}
