@@ -4,7 +4,7 @@ JOBS  ?= 2
 SCENE ?= scenes/dambreak-3d.json
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build test run bench clean
+.PHONY: all deps browser-deps configure build test run bench clean
 
 all: build
 
@@ -18,7 +18,17 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD) -j$(JOBS)
 
-test: build
+# The browser test (tests/browser) needs chromium, node and npm (Debian) and playwright-core (npm registry, pinned by
+# tests/browser/package-lock.json; it downloads no browser). Reinstalled when the lock file changes.
+browser-deps:
+	@bash .ci/deps browser
+	@$(MAKE) --no-print-directory tests/browser/node_modules/.package-lock.json
+
+tests/browser/node_modules/.package-lock.json: tests/browser/package-lock.json
+	@cd tests/browser && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+test: browser-deps build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
 run: build

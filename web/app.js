@@ -84,8 +84,18 @@ function selectJob(id, { focus = false } = {}) {
 }
 
 // ------------------------------------------------------------------------------------------ submit form
+// The form shows these inputs of the process description (the description lists every scene parameter; the
+// rest can be set in the JSON editor). Labels here, units/range/default from the service.
 const PARAM_ORDER = ['/end_time', '/fluid/rho0', '/material/cohesion', '/material/tan_phi',
                      '/material/papanastasiou_m', '/material/plastic_viscosity'];
+const PARAM_LABELS = {
+  '/end_time': 'End time', '/fluid/rho0': 'Snow density ρ₀', '/material/cohesion': 'Cohesion c',
+  '/material/tan_phi': 'tan φ (friction)', '/material/papanastasiou_m': 'Papanastasiou m',
+  '/material/plastic_viscosity': 'Plastic viscosity μB',
+};
+const KATO_LABELS = { 'kato-a': 'Kato A — no obstacle', 'kato-b': 'Kato B — stake rows, 2 cm',
+                      'kato-c': 'Kato C — stake rows, 4 cm', 'kato-d': 'Kato D — notched obstacle' };
+const prettyUnit = (u) => String(u ?? '').replace(/\^3/g, '³').replace(/\^2/g, '²').replace(/^Pa s$/, 'Pa·s').replace(/ s\^-1$/, '/s');
 const RES_DX = { preview: 0.02, paper: 0.01 };
 
 function buildCases(presets) {
@@ -98,7 +108,9 @@ function buildCases(presets) {
     const c = cases.get(base);
     if (p.id.endsWith('-preview')) c.preview = p.id; else c.paper = p.id;
     const main = byId.get(base) ?? p;
-    c.label = (main.title || base).replace(/\s*\((preview|paper)[^)]*\)\s*$/i, '');
+    c.label = KATO_LABELS[base] ?? (main.title && main.title !== base ? `${main.title}` : base).replace(/\s*\((preview|paper)[^)]*\)\s*$/i, '');
+    if (!KATO_LABELS[base] && main.title && main.title !== base) c.label = `${base} — ${main.title}`;
+    c.endTime = { preview: byId.get(base + '-preview')?.end_time_s, paper: byId.get(base)?.end_time_s };
     c.description = main.description || '';
     c.group = kato ? 'Kato et al. flume experiments' : 'Other scenes';
   }
@@ -137,6 +149,12 @@ function onCaseChange() {
     if (checked?.disabled) resField.querySelector('input[name=resolution]:not(:disabled)')?.click();
     $('#resolution-hint').textContent = 'Preview runs in minutes; the paper resolution (as in the validation) takes much longer.';
   }
+  const et = document.querySelector('[data-pointer="/end_time"]');
+  if (et) {
+    const { preset } = resolvePreset();
+    const p = state.process?.presets?.find((q) => q.id === preset);
+    et.placeholder = isNum(p?.end_time_s) && p.end_time_s > 0 ? String(p.end_time_s) : (state.process?.inputs?.['/end_time']?.schema?.default ?? '');
+  }
   const load = $('#json-load');
   load.hidden = !presetScenarioHref(resolvePreset().preset);
 }
@@ -164,16 +182,12 @@ function renderParamFields() {
   const box = $('#param-fields');
   box.replaceChildren();
   const inputs = state.process?.inputs ?? {};
-  const ptrs = Object.keys(inputs).filter((p) => p !== '/resolution/dx' && p !== '/preset');
-  ptrs.sort((a, b) => {
-    const ia = PARAM_ORDER.indexOf(a), ib = PARAM_ORDER.indexOf(b);
-    return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib) || a.localeCompare(b);
-  });
+  const ptrs = PARAM_ORDER.filter((p) => inputs[p]);
   for (const ptr of ptrs) {
     const d = inputs[ptr] ?? {};
     const sc = d.schema ?? {};
     const id = 'in-' + ptr.replace(/[^a-z0-9]+/gi, '-').replace(/^-|-$/g, '');
-    const unit = d['x-unit'] && d['x-unit'] !== '-' ? d['x-unit'] : '';
+    const unit = d['x-unit'] && d['x-unit'] !== '-' ? prettyUnit(d['x-unit']) : '';
     const range = [];
     const lo = sc.minimum ?? sc.exclusiveMinimum, hi = sc.maximum ?? sc.exclusiveMaximum;
     if (lo !== undefined || hi !== undefined) {
@@ -198,7 +212,7 @@ function renderParamFields() {
     control.dataset.pointer = ptr;
     control.dataset.type = sc.type ?? 'string';
     control.setAttribute('aria-describedby', `${id}-hint ${id}-err`);
-    const title = d.title || ptr;
+    const title = PARAM_LABELS[ptr] ?? d.title ?? ptr;
     box.append(h('div', { class: 'field param', 'data-field': ptr }, [
       h('label', { for: id }, [title, unit ? h('span', { class: 'unit', text: ` (${unit})` }) : null]),
       control,
@@ -291,6 +305,7 @@ async function submit(body) {
     const r = await api('/jobs', { method: 'POST', body: JSON.stringify(body) });
     if (r.status === 201 || r.ok) {
       const id = r.body?.jobID ?? (r.headers.get('Location') ?? '').split('/').pop();
+      rememberName(id, bodyName(body));
       $('#submit-status').textContent = `Started run ${shortId(id)}.`;
       if (r.body?.jobID) upsertJob(r.body);
       selectJob(id);
@@ -337,8 +352,22 @@ function submitJson() {
 }
 
 // ---------------------------------------------------------------------------------------------- job list
+// The status info has no scene name: remember what this browser submitted, and the scene of fetched results.
+const NAMES_KEY = 'snowsph.jobNames';
+const names = (() => { try { return JSON.parse(localStorage.getItem(NAMES_KEY) ?? '{}'); } catch { return {}; } })();
+function rememberName(id, name) {
+  if (!id || !name || names[id] === name) return;
+  names[id] = name;
+  const keys = Object.keys(names);
+  if (keys.length > 500) delete names[keys[0]];
+  try { localStorage.setItem(NAMES_KEY, JSON.stringify(names)); } catch { /* private mode */ }
+}
 function jobName(j) {
-  return j.scene ?? j.preset ?? j.title ?? j.inputs?.preset ?? j.processID ?? 'run';
+  return j.scene ?? j.preset ?? names[j.jobID] ?? 'run';
+}
+function bodyName(body) {
+  if (typeof body?.preset === 'string') return body.preset + (body.resolution?.dx ? ` dx ${body.resolution.dx}` : '');
+  return body?.name ?? 'scenario';
 }
 
 function progressText(j) {
@@ -419,6 +448,9 @@ async function cancelJob(id) {
   const btn = li?.querySelector('.cancel');
   if (btn) { btn.disabled = true; btn.textContent = 'Cancelling…'; }
   try {
+    // DELETE on a finished job removes it and its results: only send it while the job is still active.
+    const now = await api(`/jobs/${encodeURIComponent(id)}`);
+    if (now.ok && !ACTIVE.has(now.body?.status)) { upsertJob(now.body); return; }
     const r = await api(`/jobs/${encodeURIComponent(id)}`, { method: 'DELETE' });
     if (r.ok && r.body?.jobID) upsertJob(r.body);
     else if (!r.ok) alert(`Could not cancel: ${r.body?.detail ?? r.body?.title ?? r.status}`);
@@ -623,6 +655,7 @@ async function renderResults() {
   }
   const res = r.body;
   const av = res.avalanche ?? null;
+  if (res.scene && !names[id]) { rememberName(id, res.scene); refreshJobList(); }
   const parts = [h('p', { class: 'result-head' }, [h('strong', { text: `${res.scene ?? jobName(j)} · ${shortId(id)}` }), ` — ${res.status ?? j.status}`])];
   const tables = h('div', { class: 'tables' }, summaryTables(res));
   parts.push(tables);

@@ -2,13 +2,12 @@
 // Real-browser test of the snowsph web page: Playwright (playwright-core, no bundled browser) driving Debian's
 // chromium headless against a `snowsph serve` this script starts on a free loopback port with a temp data dir.
 //
-//   node tests/browser/run.mjs --snowsph build/service/snowsph --web web --shots build/screenshots
+//   node tests/browser/run.mjs --snowsph build/service/snowsph --web web --scenes scenes --shots build/screenshots
 //   node tests/browser/run.mjs --url http://127.0.0.1:8080 --shots /tmp/shots   (an already running service)
 //
 // Exit 0 pass, 1 fail, 77 skipped (no chromium or no playwright-core: run `make test`, which installs both).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 
@@ -28,10 +27,6 @@ try { ({ chromium } = await import('playwright-core')); } catch {
 if (!fs.existsSync(CHROMIUM)) { console.log(`SKIP: ${CHROMIUM} not found (apt-get install chromium)`); process.exit(77); }
 fs.mkdirSync(SHOTS, { recursive: true });
 
-const freePort = () => new Promise((ok, bad) => {
-  const s = net.createServer(); s.unref(); s.on('error', bad);
-  s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => ok(port)); });
-});
 const sleep = (ms) => new Promise((ok) => setTimeout(ok, ms));
 
 let server = null, dataDir = null, browser = null, failed = false;
@@ -63,17 +58,22 @@ async function main() {
   let base = args.url;
   if (!base) {
     if (!args.snowsph || !args.web) fail('need --snowsph BIN and --web DIR (or --url)');
-    const port = await freePort();
+    // --port 0: the service binds a free loopback port and prints it ("listening on http://127.0.0.1:N/").
     dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'snowsph-browser-'));
-    const cmd = [path.resolve(args.snowsph), 'serve', '--host', '127.0.0.1', '--port', String(port),
+    const cmd = [path.resolve(args.snowsph), 'serve', '--host', '127.0.0.1', '--port', String(args.port ?? 0),
                  '--data', dataDir, '--web', path.resolve(args.web)];
+    if (args.scenes) cmd.push('--scenes', path.resolve(args.scenes));
     log('start', cmd.join(' '));
     server = spawn(cmd[0], cmd.slice(1), { stdio: ['ignore', 'pipe', 'pipe'] });
     for (const s of [server.stdout, server.stderr]) s.on('data', (d) => serverLog.push(String(d)));
     server.on('exit', (code, sig) => serverLog.push(`[service exited: ${code ?? sig}]\n`));
+    const port = await waitFor('the service to print its address', async () => {
+      if (server.exitCode !== null) fail(`the service exited early (${server.exitCode})`);
+      const m = serverLog.join('').match(/listening on http:\/\/127\.0\.0\.1:(\d+)/);
+      return m ? Number(m[1]) : null;
+    }, 20000, 100);
     base = `http://127.0.0.1:${port}`;
     await waitFor('the service to answer', async () => {
-      if (server.exitCode !== null) fail(`the service exited early (${server.exitCode})`);
       try { return (await fetch(`${base}/processes/avalanche`)).ok; } catch { return false; }
     }, 20000, 150);
   }
