@@ -9,13 +9,20 @@ add_library(snowsph_core STATIC
   src/metrics.cpp
   src/run.cpp
   src/implicit_viscosity.cpp
+  src/snapshot_writer.cpp
 )
 target_include_directories(snowsph_core PUBLIC include)
 target_link_libraries(snowsph_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)
+# snapshots.h5 (snapshot_writer.cpp): HDF5's C library, the serial build on Debian 12 (libhdf5-dev 1.10).
+# Through pkg-config (hdf5.pc) rather than FindHDF5, which needs the C language enabled; GLOBAL so that the
+# tests, which reopen the file with the C API, can link the same target.
+pkg_check_modules(SNOWSPH_HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
+target_link_libraries(snowsph_core PRIVATE PkgConfig::SNOWSPH_HDF5)
 
 add_library(snowsph_io STATIC
   src/params.cpp
   src/scene_json.cpp
   src/summary_json.cpp
+  src/map_outputs.cpp
 )
 target_link_libraries(snowsph_io PUBLIC snowsph_core nlohmann_json::nlohmann_json)

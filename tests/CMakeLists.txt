@@ -12,8 +12,12 @@ add_executable(test_solver
   solver/test_viscous.cpp
   solver/test_rheology.cpp
   solver/test_poiseuille.cpp
+  solver/test_map_outputs.cpp
+  solver/test_snapshots.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
+# test_snapshots.cpp reopens snapshots.h5 with the HDF5 C API.
+target_link_libraries(test_solver PRIVATE PkgConfig::SNOWSPH_HDF5)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                                SNOWSPH_SCENES="${PROJECT_SOURCE_DIR}/scenes")
 gtest_discover_tests(test_solver DISCOVERY_TIMEOUT 60)
