@@ -194,7 +194,7 @@ function renderParamFields() {
       const lb = sc.exclusiveMinimum !== undefined ? '(' : '[', rb = sc.exclusiveMaximum !== undefined ? ')' : ']';
       range.push(`${lb}${lo ?? '−∞'}, ${hi ?? '∞'}${rb}`);
     }
-    if (sc.default !== undefined) range.push(`default ${sc.default}`);
+    if (sc.default !== undefined) range.push(`solver default ${sc.default}`);
     let control;
     if (Array.isArray(sc.enum)) {
       control = h('select', { id, name: ptr }, [h('option', { value: '', text: `(case's own${sc.default !== undefined ? `, default ${sc.default}` : ''})` }),
@@ -206,7 +206,7 @@ function renderParamFields() {
       const numeric = sc.type === 'number' || sc.type === 'integer';
       control = h('input', { id, name: ptr, type: numeric ? 'number' : 'text', inputmode: numeric ? 'decimal' : undefined,
                              step: numeric ? (sc.type === 'integer' ? '1' : 'any') : undefined,
-                             min: lo, max: hi, placeholder: sc.default !== undefined ? String(sc.default) : '',
+                             min: lo, max: hi, placeholder: "case's value",
                              autocomplete: 'off' });
     }
     control.dataset.pointer = ptr;
@@ -433,6 +433,7 @@ function refreshJobList() {
     li.querySelector('.job-meta').textContent = progressText(j);
     const msg = j.message && j.message !== j.status ? j.message : '';
     li.querySelector('.job-msg').textContent = msg;
+    li.querySelector('.job-msg').title = msg;
     li.querySelector('.job-msg').hidden = !msg;
     const cmp = li.querySelector('.compare');
     cmp.checked = state.compare.has(id);
@@ -540,6 +541,8 @@ function summaryTables(res) {
       ['Farthest particle s', fmt(av.front_max_m), 'm'],
       ['Stop time', av.stop_time_s === null ? 'not stopped' : fmt(av.stop_time_s), av.stop_time_s === null ? '' : 's', 'stop_time_s'],
       ['Max front speed', fmt(av.max_front_speed_m_s), 'm/s', 'max_front_speed_m_s'],
+      isNum(av.peak_speed_max_m_s) ? ['Peak particle speed', fmt(av.peak_speed_max_m_s), 'm/s'] : null,
+      av.obstacle_type ? ['Obstacle', av.obstacle_type.replace(/_/g, ' ') + (isNum(av.obstacle_s_m) ? ` at s = ${fmt(av.obstacle_s_m)} m` : '')] : null,
       ['Deposit area', fmt(d.area_m2), 'm²', 'area_m2'],
       ['Deposit volume', fmt(d.volume_m3), 'm³', 'volume_m3'],
       ['Deposit max thickness', isNum(d.max_thickness_m) ? fmt(d.max_thickness_m * 100) : '—', 'cm', 'max_thickness_m'],

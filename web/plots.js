@@ -296,6 +296,7 @@ export function sideView(av, { width = 760 } = {}) {
   if (!Number.isFinite(x0)) { x0 = 0; x1 = 1; z0 = 0; z1 = 1; }
   const span = Math.max(z1 - z0, 0.1 * (x1 - x0));
   const exag = [1, 2, 5, 10, 20, 50, 100].find((f) => tmax * f >= 0.06 * span) ?? 100;
+  for (const [, z, t] of pts) z1 = Math.max(z1, z + t * exag);
   z1 = Math.max(z1, z0 + span) + span * 0.08;
   z0 -= span * 0.06;
   const left = 58, right = 16, top = 24, bottom = 64;
@@ -317,7 +318,8 @@ export function sideView(av, { width = 760 } = {}) {
     const top_ = pts.map(([x, z, t]) => [x, z + t * exag]);
     const dep = pts.map(([x, z], k) => `${k ? 'L' : 'M'}${px(x).toFixed(1)},${pz(z).toFixed(1)}`).join('') +
       top_.slice().reverse().map(([x, z]) => `L${px(x).toFixed(1)},${pz(z).toFixed(1)}`).join('') + 'Z';
-    svg.append(el('path', { class: 'deposit-fill', d: dep }, el('title', {}, 'deposit')));
+    svg.append(el('defs', {}, el('clipPath', { id: 'side-clip' }, el('rect', { x: left, y: top, width: w, height: h }))));
+    svg.append(el('path', { class: 'deposit-fill', d: dep, 'clip-path': 'url(#side-clip)' }, el('title', {}, 'deposit')));
     svg.append(el('path', { class: 'ground-line', d: ground }, el('title', {}, 'flume surface')));
   }
   // Obstacle position (first obstacle's upslope face), converted from s to x along the profile.

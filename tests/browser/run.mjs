@@ -80,7 +80,8 @@ async function main() {
   log('service at', base);
   const proc = await (await fetch(`${base}/processes/avalanche`)).json();
   const presetIds = (proc.presets ?? []).map((p) => p.id);
-  const kato = presetIds.includes('kato-a-preview');
+  // --case NAME picks another case (e.g. dambreak-2d, a scene without a flume: no avalanche pictures).
+  const kato = args.case ? args.case.startsWith('kato') : presetIds.includes('kato-a-preview');
   log('presets:', presetIds.join(', '));
 
   browser = await chromium.launch({ executablePath: CHROMIUM,
@@ -107,7 +108,7 @@ async function main() {
   check(await page.locator('label[for]').count() >= 5, 'fields are labelled');
 
   // ---- 2. an invalid value: the 422 problem's error shows next to its field
-  const caseKey = kato ? 'kato-a' : 'dambreak-2d';
+  const caseKey = args.case?.replace(/-preview$/, '') ?? (kato ? 'kato-a' : 'dambreak-2d');
   await page.selectOption('#preset', caseKey);
   if (kato) await page.check('input[name=resolution][value=preview]');
   await tanPhi.fill('-1');
@@ -122,13 +123,13 @@ async function main() {
   await page.screenshot({ path: path.join(SHOTS, 'invalid-value.png') });
 
   // ---- 3. a short preview run from the form: progress advances and reaches done
-  const shortEnd = kato ? (args['end-time'] ?? '0.1') : '0.05';
+  const shortEnd = args['end-time'] ?? '0.05';
   await tanPhi.fill('');
   await endTime.fill(shortEnd);
   await page.click('#submit-btn');
   await page.waitForFunction(() => /job=/.test(location.hash), null, { timeout: 10000 });
   const jobId = new URLSearchParams((await page.evaluate(() => location.hash)).slice(1)).get('job');
-  check(!!jobId, `submitting ${kato ? 'kato-a-preview' : 'dambreak-2d'} (end time ${shortEnd} s) created run ${jobId}; its id is in the URL hash`);
+  check(!!jobId, `submitting ${caseKey}${kato ? '-preview' : ''} (end time ${shortEnd} s) created run ${jobId}; its id is in the URL hash`);
   check(await tanErr.isHidden(), 'the old field error is cleared');
   const item = page.locator(`#job-list li[data-job="${jobId}"]`);
   await item.waitFor({ timeout: 10000 });
