@@ -35,3 +35,6 @@ add_test(NAME cli.run_usage_error_exits_2 COMMAND sh -c "$<TARGET_FILE:snowsph> 
 # Ctrl-C (SIGINT) stops a run as `cancelled`, exit 1, outputs still written.
 add_test(NAME cli.interrupt_cancels_run
          COMMAND sh -c "rm -rf int; timeout --preserve-status -s INT 3 $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json --out int --no-frames; rc=$?; test $rc -eq 1 && grep -q '\"status\": \"cancelled\"' int/summary.json && test -s int/series.csv")
+
+# The web page in a real browser (tests/browser/browser.cmake).
+include(${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.cmake)
