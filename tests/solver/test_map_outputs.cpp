@@ -170,6 +170,46 @@ TEST_P(MapOutputsAligned, GeoreferencedGridMapsCellOntoCell) {
 
 INSTANTIATE_TEST_SUITE_P(MapOutputs, MapOutputsAligned, ::testing::Values(90.0, 180.0, 0.0, 270.0, -90.0));
 
+TEST(MapOutputs, GeoreferenceFormulaPinned) {
+  // E = E0 + x sin(az) - y cos(az), N = N0 + x cos(az) + y sin(az): +x downslope, +y to its left.
+  auto check = [](double az, std::pair<double, double> ex, std::pair<double, double> ey) {
+    const Georeference g{true, 100.0, 200.0, az, 0};
+    const auto [e1, n1] = g.to_map(1, 0);
+    const auto [e2, n2] = g.to_map(0, 1);
+    EXPECT_NEAR(e1 - 100.0, ex.first, 1e-12) << az;
+    EXPECT_NEAR(n1 - 200.0, ex.second, 1e-12) << az;
+    EXPECT_NEAR(e2 - 100.0, ey.first, 1e-12) << az;
+    EXPECT_NEAR(n2 - 200.0, ey.second, 1e-12) << az;
+    const auto [x, y] = g.to_local(123.4, 187.6);
+    const auto [e, n] = g.to_map(x, y);
+    EXPECT_NEAR(e, 123.4, 1e-9);
+    EXPECT_NEAR(n, 187.6, 1e-9);
+  };
+  check(0, {0, 1}, {-1, 0});     // downslope north: left is west
+  check(90, {1, 0}, {0, 1});     // downslope east: left is north
+  check(180, {0, -1}, {1, 0});   // downslope south: left is east
+  check(270, {-1, 0}, {0, -1});  // downslope west: left is south
+  check(30, {0.5, std::sqrt(3.0) / 2}, {-std::sqrt(3.0) / 2, 0.5});
+  const Georeference off;  // not enabled: identity whatever the other fields
+  EXPECT_EQ(off.to_map(3.5, -2.0), std::make_pair(3.5, -2.0));
+}
+
+TEST(MapOutputs, AscDownslopeSouthPutsTheTopEdgeInTheFirstRow) {
+  // Azimuth 180: the slope's top edge (small x) is north, so it is the file's first row; the flume's
+  // right side looking downslope (y < 0) is west, so local cell (0,0) is the first value of the file.
+  const auto dir = temp_dir("asc180");
+  const PlanGrid g = numbered_grid(5, 3, 0.0, -0.03, 0.01);
+  write_esri_ascii(dir / "s.asc", g, Georeference{true, 0.0, 0.0, 180.0, 0});
+  const Asc a = read_asc(dir / "s.asc");
+  ASSERT_EQ(a.ncols, 3);
+  ASSERT_EQ(a.nrows, 5);
+  EXPECT_EQ(a.rows[0][0], g.at(0, 0));
+  EXPECT_EQ(a.rows[0][2], g.at(0, 2));
+  EXPECT_EQ(a.rows[4][0], g.at(4, 0));
+  EXPECT_DOUBLE_EQ(a.header.at("xllcorner"), -0.03);
+  EXPECT_DOUBLE_EQ(a.header.at("yllcorner"), -0.05);
+}
+
 TEST(MapOutputs, AscDownslopeEastIsTheLocalGridShifted) {
   // Azimuth 90: local x = east, local y = north, so the file equals the unreferenced one, shifted.
   const auto dir = temp_dir("asc90");
