@@ -1,7 +1,23 @@
-# The application: the `snowsph` command line (later also the HTTP API and worker pool), joining solver and store.
+# The application: the `snowsph` command line, the HTTP job service (`snowsph serve`) and its worker pool,
+# joining solver and store.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+# The service without main(): tests link it too.
+add_library(snowsph_service STATIC
+  api.cpp
+  openapi.cpp
+  worker_pool.cpp
+  http_server.cpp
+)
+target_include_directories(snowsph_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(snowsph_service PUBLIC snowsph_io snowsph_store PkgConfig::HTTPLIB)
+
 add_executable(snowsph
   main.cpp
   cli_run.cpp
   bench.cpp
+  serve.cpp
 )
-target_link_libraries(snowsph PRIVATE snowsph_io)
+target_link_libraries(snowsph PRIVATE snowsph_io snowsph_service)
+target_compile_definitions(snowsph PRIVATE SNOWSPH_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"
+                                           SNOWSPH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")

@@ -10,6 +10,7 @@ int cmd_run(const std::vector<std::string>& args);
 int cmd_check(const std::vector<std::string>& args);
 int cmd_params(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
+int cmd_serve(const std::vector<std::string>& args);  // serve.cpp: the HTTP job service
 
 // Parses "--threads N" style options; throws UsageError on a bad value.
 struct UsageError : std::runtime_error { using std::runtime_error::runtime_error; };

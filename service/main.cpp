@@ -12,7 +12,10 @@ const char* kUsage =
     "  run SCENE.json --out DIR [--threads N] [--no-frames]   run a scene, write summary/series/frames\n"
     "  check SCENE.json                                       validate a scene and describe it\n"
     "  params [--markdown]                                    list every scene parameter\n"
-    "  bench [--particles N] [--repeats R] [--steps S]        time the force evaluation and the step\n";
+    "  bench [--particles N] [--repeats R] [--steps S]        time the force evaluation and the step\n"
+    "  serve [--host H] [--port P] [--data DIR] [--workers N] [--threads-per-job M] [--token-file F]\n"
+    "        [--scenes DIR] [--web DIR] [--max-particles N] [--max-queue N] [--max-body BYTES] [--http-threads N]\n"
+    "                                                         the HTTP job service (see docs/api.md)\n";
 }
 
 int main(int argc, char** argv) {
@@ -24,6 +27,7 @@ int main(int argc, char** argv) {
     if (cmd == "check") return snowsph::cli::cmd_check(args);
     if (cmd == "params") return snowsph::cli::cmd_params(args);
     if (cmd == "bench") return snowsph::cli::cmd_bench(args);
+    if (cmd == "serve") return snowsph::cli::cmd_serve(args);
     if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::cout << kUsage; return 0; }
     std::cerr << "snowsph: unknown command '" << cmd << "'\n" << kUsage;
     return 2;

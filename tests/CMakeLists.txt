@@ -36,5 +36,22 @@ add_test(NAME cli.run_usage_error_exits_2 COMMAND sh -c "$<TARGET_FILE:snowsph> 
 add_test(NAME cli.interrupt_cancels_run
          COMMAND sh -c "rm -rf int; timeout --preserve-status -s INT 3 $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json --out int --no-frames; rc=$?; test $rc -eq 1 && grep -q '\"status\": \"cancelled\"' int/summary.json && test -s int/series.csv")
 
+# The job service over real HTTP on loopback (tests/service): in-process servers on free ports, and
+# `snowsph serve` as a child process for crash recovery and graceful shutdown.
+add_executable(test_service
+  service/http_client.cpp
+  service/test_flow.cpp
+  service/test_errors.cpp
+  service/test_jobs.cpp
+  service/test_process.cpp
+)
+target_link_libraries(test_service PRIVATE snowsph_service GTest::gtest_main)
+# The tests set only the ServiceOptions fields they need ({.workers = 2}).
+target_compile_options(test_service PRIVATE -Wno-missing-field-initializers)
+target_compile_definitions(test_service PRIVATE SNOWSPH_SCENES="${PROJECT_SOURCE_DIR}/scenes"
+                                                SNOWSPH_EXE="$<TARGET_FILE:snowsph>")
+add_dependencies(test_service snowsph)
+gtest_discover_tests(test_service DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
 # The web page in a real browser (tests/browser/browser.cmake).
 include(${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.cmake)

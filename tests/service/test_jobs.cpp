@@ -1,0 +1,227 @@
+// Job life cycle under load and failure: cancel, 20 concurrent submissions, SIGKILL crash recovery and
+// graceful shutdown of `snowsph serve` run as a child process.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <future>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "service_fixture.hpp"
+#include "snowsph/store/sha256.hpp"
+
+namespace snowsph::test {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+TEST(ServiceJobs, CancelRunningJobIsDismissedQuicklyAndTheWorkerTakesTheNext) {
+  TestService svc({.workers = 1});
+  Client c = svc.client();
+  const std::string slow = submit(c, scene_with_end_time(20.0));
+  const std::string queued = submit(c, kTinyScene);
+  const std::string next = submit(c, kTinyScene);
+  json s = wait_for_status(c, slow, "running", 30);
+  ASSERT_EQ(s.value("status", ""), "running") << s.dump();
+
+  // A queued job is dismissed without ever running.
+  HttpReply d = c.del("/jobs/" + queued);
+  ASSERT_EQ(d.status, 200) << d.body;
+  EXPECT_EQ(d.j().at("status"), "dismissed");
+
+  const auto t0 = Clock::now();
+  d = c.del("/jobs/" + slow);
+  ASSERT_EQ(d.status, 200) << d.body;
+  EXPECT_EQ(d.j().at("status"), "dismissed");
+  // The worker leaves the cancelled run and takes the next job within 2 s.
+  s = wait_for_status(c, next, "running,successful", 2.0);
+  EXPECT_TRUE(s.value("status", "") == "running" || s.value("status", "") == "successful") << s.dump();
+  EXPECT_LT(seconds_since(t0), 2.0);
+  s = wait_for_status(c, next, "successful,failed", 60);
+  EXPECT_EQ(s.value("status", ""), "successful");
+  EXPECT_EQ(c.get("/jobs/" + slow).j().at("status"), "dismissed");
+  const json q = c.get("/jobs/" + queued).j();
+  EXPECT_EQ(q.at("status"), "dismissed");
+  EXPECT_TRUE(q.at("started").is_null());
+  EXPECT_EQ(c.get("/jobs/" + slow + "/results").status, 404);
+}
+
+TEST(ServiceJobs, TwentyConcurrentSubmissionsWithTwoWorkersAllFinishOnce) {
+  TestService svc({.workers = 2});
+  std::vector<std::future<std::string>> futures;
+  for (int k = 0; k < 20; ++k)
+    futures.push_back(std::async(std::launch::async, [&svc] {
+      Client c = svc.client();
+      const HttpReply r = c.post("/jobs", kTinyScene);
+      return r.status == 201 ? r.j().at("jobID").get<std::string>() : "status " + std::to_string(r.status);
+    }));
+  std::set<std::string> ids;
+  for (auto& f : futures) ids.insert(f.get());
+  ASSERT_EQ(ids.size(), 20u);
+  Client c = svc.client();
+  for (const auto& id : ids) {
+    const json s = wait_for_status(c, id, "successful,failed,dismissed", 120);
+    EXPECT_EQ(s.value("status", ""), "successful") << id << " " << s.dump();
+    EXPECT_EQ(s.value("attempts", -1), 1) << id;  // claimed once: never run twice
+    EXPECT_FALSE(svc.store->artifacts(id).empty()) << id;
+  }
+  const json list = c.get("/jobs?limit=1000").j();
+  EXPECT_EQ(list.at("numberMatched"), 20);
+  EXPECT_EQ(svc.store->count_by_status().at("successful"), 20);
+  EXPECT_EQ(svc.pool->jobs_finished(), 20);
+}
+
+// `snowsph serve` as a child process on its own port, output in a log file.
+class ServeProcess {
+public:
+  ServeProcess(const fs::path& data, const fs::path& log) : log_(log) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      dup2(fd, 1);
+      dup2(fd, 2);
+      const std::string d = data.string();
+      execl(SNOWSPH_EXE, SNOWSPH_EXE, "serve", "--port", "0", "--data", d.c_str(), "--workers", "1",
+            "--threads-per-job", "1", "--scenes", SNOWSPH_SCENES, static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    const auto t0 = Clock::now();
+    const std::regex re("listening on http://127\\.0\\.0\\.1:([0-9]+)/");
+    while (port == 0 && seconds_since(t0) < 20) {
+      std::ifstream in(log);
+      std::stringstream ss;
+      ss << in.rdbuf();
+      const std::string text = ss.str();
+      std::smatch m;
+      for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) m = *it;
+      if (!m.empty()) port = std::stoi(m[1]);
+      if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  ~ServeProcess() {
+    if (pid_ > 0 && !reaped_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  // Sends sig and waits up to timeout_s for the exit; returns the exit status, or -1.
+  int stop(int sig, double timeout_s) {
+    kill(pid_, sig);
+    const auto t0 = Clock::now();
+    int st = 0;
+    while (seconds_since(t0) < timeout_s) {
+      if (waitpid(pid_, &st, WNOHANG) == pid_) {
+        reaped_ = true;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+  }
+  std::string log_text() const {
+    std::ifstream in(log_);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+  int port = 0;
+
+private:
+  fs::path log_;
+  pid_t pid_ = -1;
+  bool reaped_ = false;
+};
+
+std::map<std::string, std::string> download_hashes(Client& c, const std::string& id) {
+  std::map<std::string, std::string> out;
+  const HttpReply r = c.get("/jobs/" + id + "/results");
+  EXPECT_EQ(r.status, 200) << r.body;
+  if (r.status != 200) return out;
+  const json res = r.j();  // (not r.j().at(...) in the loop: that temporary would dangle)
+  for (const auto& a : res.at("artifacts")) {
+    const HttpReply d = c.get(a.at("href").get<std::string>());
+    const std::string file = a.at("file");
+    out[file] = d.status == 200 ? store::sha256_hex(d.body) : "missing";
+    EXPECT_EQ(out[file], a.at("sha256").get<std::string>()) << file;
+  }
+  return out;
+}
+
+TEST(ServiceJobs, CrashRecoverySigkillMidRunThenRestartRunsTheJobToSuccess) {
+  const fs::path dir = make_temp_dir("crash");
+  std::map<std::string, std::string> before;
+  std::string earlier, victim;
+  {
+    ServeProcess p(dir / "data", dir / "serve.log");
+    ASSERT_GT(p.port, 0) << p.log_text();
+    Client c(p.port);
+    earlier = submit(c, kTinyScene);
+    ASSERT_EQ(wait_for_status(c, earlier, "successful,failed", 60).value("status", ""), "successful");
+    before = download_hashes(c, earlier);
+    ASSERT_FALSE(before.empty());
+    victim = submit(c, scene_with_end_time(1.0));
+    // Mid-run: running, with progress written at least once.
+    const auto t0 = Clock::now();
+    json s;
+    while (seconds_since(t0) < 30) {
+      s = c.get("/jobs/" + victim).j();
+      if (s.at("status") == "running" && s.at("steps").get<int>() > 0) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_EQ(s.at("status"), "running") << s.dump();
+    ASSERT_LT(s.at("progress").get<int>(), 100);
+    EXPECT_EQ(p.stop(SIGKILL, 10), 128 + SIGKILL);
+  }
+  {
+    ServeProcess p(dir / "data", dir / "serve2.log");
+    ASSERT_GT(p.port, 0) << p.log_text();
+    EXPECT_NE(p.log_text().find("recovered 1 interrupted job(s)"), std::string::npos) << p.log_text();
+    Client c(p.port);
+    const json s = wait_for_status(c, victim, "successful,failed,dismissed", 90);
+    EXPECT_EQ(s.value("status", ""), "successful") << s.dump();
+    EXPECT_EQ(s.value("attempts", -1), 2);
+    EXPECT_EQ(c.get("/jobs/" + victim + "/results").status, 200);
+    // The earlier job and its files are intact.
+    EXPECT_EQ(c.get("/jobs/" + earlier).j().at("status"), "successful");
+    EXPECT_EQ(download_hashes(c, earlier), before);
+    EXPECT_EQ(p.stop(SIGTERM, 20), 0) << p.log_text();
+  }
+  {
+    store::JobStore st((dir / "data" / "snowsph.db").string());
+    EXPECT_TRUE(st.integrity_check());
+  }
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+TEST(ServiceJobs, GracefulShutdownHandsTheRunningJobBackToTheQueue) {
+  const fs::path dir = make_temp_dir("shutdown");
+  std::string id;
+  {
+    ServeProcess p(dir / "data", dir / "serve.log");
+    ASSERT_GT(p.port, 0) << p.log_text();
+    Client c(p.port);
+    id = submit(c, scene_with_end_time(20.0));
+    ASSERT_EQ(wait_for_status(c, id, "running", 30).value("status", ""), "running");
+    const auto t0 = Clock::now();
+    EXPECT_EQ(p.stop(SIGTERM, 20), 0) << p.log_text();
+    EXPECT_LT(seconds_since(t0), 5.0);
+    EXPECT_NE(p.log_text().find("snowsph serve: stopped"), std::string::npos) << p.log_text();
+  }
+  store::JobStore st((dir / "data" / "snowsph.db").string());
+  const auto j = st.get(id);
+  ASSERT_TRUE(j);
+  EXPECT_EQ(j->status, "accepted");
+  EXPECT_EQ(j->attempts, 0);  // a graceful hand-back does not count as an attempt
+  EXPECT_TRUE(st.integrity_check());
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+}  // namespace
+}  // namespace snowsph::test
