@@ -2,9 +2,12 @@
 BUILD ?= build
 JOBS  ?= 2
 SCENE ?= scenes/dambreak-3d.json
+HOST  ?= 127.0.0.1
+PORT  ?= 8080
+DATA  ?= var
 CMAKE_FLAGS ?=
 
-.PHONY: all deps browser-deps configure build test run bench clean
+.PHONY: all deps browser-deps configure build test run demo bench clean
 
 all: build
 
@@ -31,7 +34,13 @@ tests/browser/node_modules/.package-lock.json: tests/browser/package-lock.json
 test: browser-deps build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
+# The job service and its page (docs/api.md); Ctrl-C stops it and keeps the queue in $(DATA)/.
 run: build
+	@echo "snowsph: open http://$(HOST):$(PORT)/ (API: http://$(HOST):$(PORT)/api); Ctrl-C stops the service"
+	@$(BUILD)/service/snowsph serve --host $(HOST) --port $(PORT) --data $(DATA)
+
+# One scene on the command line, outputs in out/demo (open out/demo/frames.pvd in ParaView).
+demo: build
 	@$(BUILD)/service/snowsph run $(SCENE) --out out/demo
 
 bench: build

@@ -160,6 +160,16 @@ Api::Api(ServiceConfig config, std::shared_ptr<store::JobStore> store, WorkerPoo
         if (m[1] != "avalanche") throw ApiError(404, "Unknown process", "no process '" + m[1].str() + "'; the one process is 'avalanche'");
         return get_process(r);
       });
+  add("GET", "/processes/{processId}/presets/{presetId}", "/processes/" + id + "/presets/" + id,
+      [this](const Request&, const std::smatch& m) {
+        if (m[1] != "avalanche") throw ApiError(404, "Unknown process", "no process '" + m[1].str() + "'; the one process is 'avalanche'");
+        for (const auto& [name, path] : list_presets(cfg_.scenes_dir))
+          if (name == m[2]) {
+            std::ifstream in(path);
+            return json_response(json::parse(in));
+          }
+        throw ApiError(404, "Unknown preset", "no preset '" + m[2].str() + "'");
+      });
   add("POST", "/processes/{processId}/execution", "/processes/" + id + "/execution",
       [this](const Request& r, const std::smatch& m) {
         if (m[1] != "avalanche") throw ApiError(404, "Unknown process", "no process '" + m[1].str() + "'; the one process is 'avalanche'");

@@ -79,7 +79,10 @@ json process_description(const std::filesystem::path& scenes_dir) {
   }
   json presets = json::array();
   for (const auto& [name, path] : list_presets(scenes_dir)) {
-    json entry = {{"id", name}, {"title", name}, {"description", ""}};
+    const std::string href = "/processes/avalanche/presets/" + name;
+    json entry = {{"id", name}, {"title", name}, {"description", ""}, {"href", href},
+                  {"links", json::array({{{"href", href}, {"rel", "describedby"}, {"type", "application/json"},
+                                          {"title", "the preset's scene file"}}})}};
     try {
       std::ifstream in(path);
       const json s = json::parse(in);
@@ -172,6 +175,10 @@ json openapi_document() {
       {"/processes/{processId}",
        {{"get", op("process", "process description: every input with type, unit, default, range; presets",
                    {{"200", ok_json("process description")}, {"404", problem_ref()}}, json::array({process_id}))}}},
+      {"/processes/{processId}/presets/{presetId}",
+       {{"get", op("preset", "a preset's scene file (the base that a {\"preset\": ...} request patches)",
+                   {{"200", ok_json("scene JSON")}, {"404", problem_ref()}},
+                   json::array({process_id, path_param("presetId", "preset name, e.g. dambreak-2d")}))}}},
       {"/processes/{processId}/execution", {{"post", execute}}},
       {"/jobs",
        {{"get", op("jobs", "list jobs", {{"200", ok_json("jobs, numberMatched, links")}, {"400", problem_ref()}},

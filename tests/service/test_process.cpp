@@ -59,6 +59,10 @@ TEST(ServiceProcess, ProcessDescriptionIsGeneratedFromTheParameterTable) {
   std::set<std::string> presets;
   for (const auto& p : d.at("presets")) presets.insert(p.at("id").get<std::string>());
   EXPECT_TRUE(presets.count("dambreak-2d"));
+  const HttpReply scene = c.get(d.at("presets").at(0).at("href").get<std::string>());
+  ASSERT_EQ(scene.status, 200);
+  EXPECT_TRUE(scene.j().contains("dimension"));
+  EXPECT_EQ(c.get("/processes/avalanche/presets/nope").status, 404);
   EXPECT_EQ(c.get("/processes").j().at("processes").at(0).at("id"), "avalanche");
 }
 
