@@ -149,14 +149,7 @@ function onCaseChange() {
     if (checked?.disabled) resField.querySelector('input[name=resolution]:not(:disabled)')?.click();
     $('#resolution-hint').textContent = 'Preview runs in minutes; the paper resolution (as in the validation) takes much longer.';
   }
-  const et = document.querySelector('[data-pointer="/end_time"]');
-  if (et) {
-    const { preset } = resolvePreset();
-    const p = state.process?.presets?.find((q) => q.id === preset);
-    et.placeholder = isNum(p?.end_time_s) && p.end_time_s > 0 ? String(p.end_time_s) : (state.process?.inputs?.['/end_time']?.schema?.default ?? '');
-  }
-  const load = $('#json-load');
-  load.hidden = !presetScenarioHref(resolvePreset().preset);
+  showPresetValues();
 }
 
 // Which preset id (and dx override, if the chosen variant has no preset of its own) the form means.
@@ -170,12 +163,38 @@ function resolvePreset() {
   return { preset: c.paper ?? c.preview, dx: RES_DX[res] };
 }
 
+// The preset's own scene (GET /processes/avalanche/presets/{id}, or a link the preset entry carries): its values
+// become the fields' placeholders and the JSON editor can start from it.
 function presetScenarioHref(id) {
+  if (!id) return null;
   const p = state.process?.presets?.find((q) => q.id === id);
-  if (!p) return null;
-  if (typeof p.href === 'string') return p.href;
-  const l = (p.links ?? []).find((x) => x.rel === 'scenario' || x.rel === 'describedby' || /json/.test(x.type ?? ''));
-  return l?.href ?? null;
+  if (typeof p?.href === 'string') return p.href;
+  const l = (p?.links ?? []).find((x) => x.rel === 'scenario' || x.rel === 'describedby');
+  return l?.href ?? `/processes/avalanche/presets/${encodeURIComponent(id)}`;
+}
+const scenarioCache = new Map();
+function presetScenario(id) {
+  if (!scenarioCache.has(id)) {
+    scenarioCache.set(id, api(presetScenarioHref(id)).then((r) => (r.ok && r.body && typeof r.body === 'object' ? r.body : null))
+      .catch(() => null));
+  }
+  return scenarioCache.get(id);
+}
+function getPointer(obj, ptr) {
+  return ptr.split('/').slice(1).reduce((o, k) => (o && typeof o === 'object' ? o[k.replace(/~1/g, '/').replace(/~0/g, '~')] : undefined), obj);
+}
+async function showPresetValues() {
+  const { preset } = resolvePreset();
+  const sc = preset ? await presetScenario(preset) : null;
+  if (resolvePreset().preset !== preset) return;   // the choice changed meanwhile
+  const p = state.process?.presets?.find((q) => q.id === preset);
+  for (const c of document.querySelectorAll('#param-fields input[data-pointer]')) {
+    let v = sc ? getPointer(sc, c.dataset.pointer) : undefined;
+    if (v === undefined && c.dataset.pointer === '/end_time' && isNum(p?.end_time_s) && p.end_time_s > 0) v = p.end_time_s;
+    if (v === undefined && sc) v = state.process?.inputs?.[c.dataset.pointer]?.schema?.default;   // the solver's default applies
+    c.placeholder = v === undefined || typeof v === 'object' ? "case's value" : String(v);
+  }
+  $('#json-load').hidden = !sc;
 }
 
 function renderParamFields() {
@@ -331,13 +350,22 @@ function onFormSubmit(ev) {
 
 function fillJson() {
   $('#json-text').value = JSON.stringify(buildBody().body, null, 2);
+  $('#json-err').hidden = true;
+  $('#json-text').removeAttribute('aria-invalid');
 }
 
+// The whole scene of the chosen preset with the form's values applied: edit anything, then "Submit JSON".
 async function loadPresetScenario() {
-  const href = presetScenarioHref(resolvePreset().preset);
-  if (!href) return;
-  const r = await api(href);
-  if (r.ok) $('#json-text').value = JSON.stringify(r.body, null, 2);
+  const sc = await presetScenario(resolvePreset().preset);
+  if (!sc) { const e = $('#json-err'); e.hidden = false; e.textContent = 'The service did not send this preset’s scene.'; return; }
+  const full = structuredClone(sc);
+  const { body } = buildBody();
+  const merge = (dst, src) => { for (const [k, v] of Object.entries(src)) {
+    if (v && typeof v === 'object' && !Array.isArray(v)) { if (typeof dst[k] !== 'object' || dst[k] === null) dst[k] = {}; merge(dst[k], v); } else dst[k] = v; } };
+  delete body.preset;
+  merge(full, body);
+  $('#json-text').value = JSON.stringify(full, null, 2);
+  $('#json-err').hidden = true;
 }
 
 function submitJson() {
