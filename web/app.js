@@ -135,7 +135,6 @@ function currentCase() { return state.cases.find((c) => c.key === $('#preset').v
 
 function onCaseChange() {
   const c = currentCase();
-  $('#preset-desc').textContent = c?.description ?? '';
   const resField = $('#resolution-field');
   const hasInput = !!state.process?.inputs?.['/resolution/dx'];
   const showRes = !!c && (c.kato || (c.preview && c.paper));
@@ -149,6 +148,8 @@ function onCaseChange() {
     if (checked?.disabled) resField.querySelector('input[name=resolution]:not(:disabled)')?.click();
     $('#resolution-hint').textContent = 'Preview runs in minutes; the paper resolution (as in the validation) takes much longer.';
   }
+  const chosen = state.process?.presets?.find((q) => q.id === resolvePreset().preset);
+  $('#preset-desc').textContent = chosen?.description || c?.description || '';
   showPresetValues();
 }
 
@@ -620,7 +621,7 @@ function summaryTables(res) {
 }
 
 const LINK_GROUPS = [
-  ['VTK (ParaView)', (t) => /\.pvd$/.test(t) || t === 'frames.zip'],
+  ['VTK (ParaView)', (t) => /\.pvd$/.test(t) || /^frames\.(zip|tar|tar\.gz|tgz)$/.test(t)],
   ['HDF5', (t) => /\.h5$|\.hdf5$/.test(t)],
   ['GeoJSON', (t) => /\.geojson$/.test(t)],
   ['ASCII grids', (t) => /\.asc$/.test(t)],
