@@ -146,7 +146,7 @@ function onCaseChange() {
     }
     const checked = resField.querySelector('input[name=resolution]:checked');
     if (checked?.disabled) resField.querySelector('input[name=resolution]:not(:disabled)')?.click();
-    $('#resolution-hint').textContent = 'Preview runs in minutes; the paper resolution (as in the validation) takes much longer.';
+    $('#resolution-hint').textContent = 'Paper resolution has 8× the snow particles and runs far longer.';
   }
   const chosen = state.process?.presets?.find((q) => q.id === resolvePreset().preset);
   $('#preset-desc').textContent = chosen?.description || c?.description || '';
@@ -198,6 +198,14 @@ async function showPresetValues() {
   $('#json-load').hidden = !sc;
 }
 
+// 1000000 -> 10⁶, 0.001 -> 0.001: keeps the range hints on one line.
+function compact(v) {
+  if (!isNum(v)) return String(v);
+  const e = Math.log10(Math.abs(v));
+  if (v !== 0 && Math.abs(v) >= 1e4 && Number.isInteger(e)) return '10' + String(e).split('').map((d) => '⁰¹²³⁴⁵⁶⁷⁸⁹'[d]).join('');
+  return String(v);
+}
+
 function renderParamFields() {
   const box = $('#param-fields');
   box.replaceChildren();
@@ -211,10 +219,11 @@ function renderParamFields() {
     const range = [];
     const lo = sc.minimum ?? sc.exclusiveMinimum, hi = sc.maximum ?? sc.exclusiveMaximum;
     if (lo !== undefined || hi !== undefined) {
-      const lb = sc.exclusiveMinimum !== undefined ? '(' : '[', rb = sc.exclusiveMaximum !== undefined ? ')' : ']';
-      range.push(`${lb}${lo ?? '−∞'}, ${hi ?? '∞'}${rb}`);
+      const lb = sc.exclusiveMinimum !== undefined ? '>' : '', rb = sc.exclusiveMaximum !== undefined ? '<' : '';
+      range.push(lo !== undefined && hi !== undefined ? `${lb}${compact(lo)} … ${rb}${compact(hi)}`
+                 : lo !== undefined ? `${sc.exclusiveMinimum !== undefined ? '>' : '≥'} ${compact(lo)}` : `≤ ${compact(hi)}`);
     }
-    if (sc.default !== undefined) range.push(`solver default ${sc.default}`);
+    if (sc.default !== undefined) range.push(`default ${compact(sc.default)}`);
     let control;
     if (Array.isArray(sc.enum)) {
       control = h('select', { id, name: ptr }, [h('option', { value: '', text: `(case's own${sc.default !== undefined ? `, default ${sc.default}` : ''})` }),
@@ -329,6 +338,8 @@ async function submit(body) {
       $('#submit-status').textContent = `Started run ${shortId(id)}.`;
       if (r.body?.jobID) upsertJob(r.body);
       selectJob(id);
+      // Two columns: bring the results panel (the new run's progress) back into view.
+      if (matchMedia('(min-width: 901px)').matches && $('#results').getBoundingClientRect().top < 0) window.scrollTo({ top: 0 });
       poll(true);
     } else {
       $('#submit-status').textContent = r.status === 422 ? 'The service rejected some values: see the messages.' : 'The run was not started.';
@@ -674,7 +685,7 @@ async function renderResults() {
   }
   if (state.renderedKey === key) return;
   state.renderedKey = key;
-  if (!id) { body.replaceChildren(h('p', { class: 'hint', text: 'Select a run to see its results.' })); return; }
+  if (!id) { body.replaceChildren(h('p', { class: 'hint', text: 'Pick a case and press “Start run”: the run appears under Runs with its progress, and when it finishes its run-out, pictures and downloads appear here. Select any run to see its results.' })); return; }
   if (!j) { body.replaceChildren(h('p', { class: 'hint', text: `Run ${id} is not known to the service.` })); return; }
   if (j.status === 'dismissed') { body.replaceChildren(h('p', { class: 'note', text: `Run ${shortId(id)} was cancelled (dismissed).` })); return; }
   body.replaceChildren(h('p', { class: 'hint', text: 'Loading results…' }));
