@@ -432,6 +432,17 @@ Api::JobExtras Api::extras_of(const store::JobRecord& j) {
   return x;
 }
 
+namespace {
+// The store keeps the latest progress note; once a job has left 'running' that note is stale.
+std::string message_for(const store::JobRecord& j) {
+  if (!j.error.empty()) return j.error;
+  if (j.status == store::status::accepted) return "queued";
+  if (j.status == store::status::successful) return "completed";
+  if (j.status == store::status::dismissed) return "dismissed";
+  return j.message;
+}
+}  // namespace
+
 json Api::status_info(const store::JobRecord& j) {
   const JobExtras x = extras_of(j);
   json pss = x.particle_steps_per_second ? json(*x.particle_steps_per_second) : json(nullptr);
@@ -449,7 +460,7 @@ json Api::status_info(const store::JobRecord& j) {
                {"type", "process"},
                {"status", j.status},
                {"progress", static_cast<int>(std::floor(std::clamp(j.progress, 0.0, 100.0)))},
-               {"message", j.error.empty() ? j.message : j.error},
+               {"message", message_for(j)},
                {"created", or_null(j.created)},
                {"started", or_null(j.started)},
                {"finished", or_null(j.finished)},

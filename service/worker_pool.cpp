@@ -258,7 +258,8 @@ std::vector<store::Artifact> collect_artifacts(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
     const std::string rel = fs::relative(e.path(), dir).generic_string();
-    if (rel.find(".tmp") != std::string::npos) continue;
+    // Temporary names of atomic writes (x.tmp, x.tmp-XXXX, snapshots.h5.partial) are not results.
+    if (rel.find(".tmp") != std::string::npos || rel.ends_with(".partial")) continue;
     out.push_back({artifact_kind(rel), rel, static_cast<std::int64_t>(e.file_size()), store::sha256_file(e.path())});
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.rel_path < b.rel_path; });

@@ -33,6 +33,7 @@ TEST(ServiceFlow, SubmitPollResultsAndDownloadEveryArtifact) {
   EXPECT_GT(done.at("steps").get<int>(), 0);
   EXPECT_TRUE(done.at("finished").is_string());
   EXPECT_TRUE(done.at("eta_s").is_null());
+  EXPECT_EQ(done.at("message"), "completed");
 
   const HttpReply res = c.get("/jobs/" + id + "/results");
   ASSERT_EQ(res.status, 200) << res.body;

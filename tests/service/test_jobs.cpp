@@ -137,6 +137,16 @@ private:
   bool reaped_ = false;
 };
 
+// A temporary folder removed however the test ends.
+struct TempDir {
+  explicit TempDir(const std::string& tag) : path(make_temp_dir(tag)) {}
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  fs::path path;
+};
+
 std::map<std::string, std::string> download_hashes(Client& c, const std::string& id) {
   std::map<std::string, std::string> out;
   const HttpReply r = c.get("/jobs/" + id + "/results");
@@ -153,7 +163,8 @@ std::map<std::string, std::string> download_hashes(Client& c, const std::string&
 }
 
 TEST(ServiceJobs, CrashRecoverySigkillMidRunThenRestartRunsTheJobToSuccess) {
-  const fs::path dir = make_temp_dir("crash");
+  const TempDir tmp("crash");
+  const fs::path& dir = tmp.path;
   std::map<std::string, std::string> before;
   std::string earlier, victim;
   {
@@ -195,12 +206,11 @@ TEST(ServiceJobs, CrashRecoverySigkillMidRunThenRestartRunsTheJobToSuccess) {
     store::JobStore st((dir / "data" / "snowsph.db").string());
     EXPECT_TRUE(st.integrity_check());
   }
-  std::error_code ec;
-  fs::remove_all(dir, ec);
 }
 
 TEST(ServiceJobs, GracefulShutdownHandsTheRunningJobBackToTheQueue) {
-  const fs::path dir = make_temp_dir("shutdown");
+  const TempDir tmp("shutdown");
+  const fs::path& dir = tmp.path;
   std::string id;
   {
     ServeProcess p(dir / "data", dir / "serve.log");
@@ -219,8 +229,6 @@ TEST(ServiceJobs, GracefulShutdownHandsTheRunningJobBackToTheQueue) {
   EXPECT_EQ(j->status, "accepted");
   EXPECT_EQ(j->attempts, 0);  // a graceful hand-back does not count as an attempt
   EXPECT_TRUE(st.integrity_check());
-  std::error_code ec;
-  fs::remove_all(dir, ec);
 }
 
 }  // namespace
