@@ -143,6 +143,24 @@ TEST(ServiceFlow, LimitReachedRunIsFailedWithItsDiagnostic) {
   EXPECT_TRUE(p.at("diagnostic").is_object()) << p.dump();
 }
 
+TEST(ServiceFlow, UnstableRunIsFailedWithTheSolversDiagnostic) {
+  TestService svc;
+  Client c = svc.client();
+  // The column thrown at the floor at 200 m/s: the density check stops the run at once.
+  const std::string id = submit(c, R"({"preset":"dambreak-2d","end_time":0.05,"resolution":{"dx":0.005},
+      "fluid_blocks":[{"min":[0,0],"max":[0.05715,0.1143],"velocity":[0,-200]}]})");
+  const json done = wait_for_status(c, id, "successful,failed,dismissed", 60);
+  ASSERT_EQ(done.value("status", ""), "failed") << done.dump(2);
+  EXPECT_EQ(done.value("message", "").rfind("unstable: density_ratio", 0), 0u) << done.dump();
+  const HttpReply res = c.get("/jobs/" + id + "/results");
+  EXPECT_EQ(res.status, 409);
+  const json p = res.j();
+  EXPECT_EQ(p.at("diagnostic").at("quantity"), "density_ratio") << p.dump();
+  EXPECT_NE(p.at("detail").get<std::string>().find("density_ratio"), std::string::npos);
+  // The partial summary is kept with the job.
+  EXPECT_EQ(json::parse(svc.store->get(id)->results_json).at("status"), "unstable");
+}
+
 TEST(ServiceFlow, IdempotencyKeyReturnsTheEarlierJob) {
   TestService svc({.start_workers = false});
   Client c = svc.client();
