@@ -547,9 +547,9 @@ async function getResults(id) {
     state.pendingResults.set(id, api(`/jobs/${encodeURIComponent(id)}/results`).then((r) => {
       const v = { ok: r.ok, status: r.status, body: r.body };
       if (r.ok || r.status === 409) state.results.set(id, v);
-      state.pendingResults.delete(id);
       return v;
-    }));
+    }, (e) => ({ ok: false, status: 0, body: { title: 'Could not reach the service', detail: String(e) } }))
+      .finally(() => state.pendingResults.delete(id)));
   }
   return state.pendingResults.get(id);
 }
@@ -692,6 +692,7 @@ async function renderResults() {
   const r = await getResults(id);
   if (state.renderedKey !== key) return;   // the selection changed meanwhile
   if (!r.ok) {
+    if (r.status !== 409) state.renderedKey = '';   // not a final answer (e.g. not ready yet): ask again next poll
     body.replaceChildren(h('div', { class: 'error-box' }, [h('p', { class: 'problem-title', text: `${jobName(j)} · ${shortId(id)}: ${j.status}` }),
       h('p', { text: r.body?.detail ?? r.body?.title ?? `HTTP ${r.status}` })]));
     return;

@@ -134,12 +134,16 @@ async function main() {
   const item = page.locator(`#job-list li[data-job="${jobId}"]`);
   await item.waitFor({ timeout: 10000 });
   const seen = [];
-  let shotRunning = false;
+  let shotRunning = false, metaSeen = null;
   const tRun = Date.now();
   await waitFor('the run to finish', async () => {
     const st = await item.getAttribute('data-status');
     const v = Number(await item.locator('progress').getAttribute('value') ?? await item.locator('progress').evaluate((e) => e.value));
     if (!seen.length || seen.at(-1).v !== v || seen.at(-1).st !== st) seen.push({ st, v });
+    if (st === 'running' && v > 0 && !metaSeen) {
+      const meta = await item.locator('.job-meta').textContent();
+      if (/simulated/.test(meta) && /ETA \d/.test(meta) && /particle-steps\/s/.test(meta)) metaSeen = meta;
+    }
     if (st === 'running' && !shotRunning && v > 0) { shotRunning = true; await page.screenshot({ path: path.join(SHOTS, 'running.png') }); }
     if (st === 'failed' || st === 'dismissed') fail(`the run ended ${st}: ${await item.textContent()}`);
     return st === 'successful';
@@ -150,6 +154,7 @@ async function main() {
   check(seen.some((s) => s.st === 'running' && s.v > 0 && s.v < 100) || new Set(vals).size >= 2,
         'the progress bar advanced while the run was running');
   check(vals.at(-1) === 100 && seen.at(-1).st === 'successful', 'the progress bar reached 100 % and the status reads successful');
+  check(!!metaSeen, `while running the run shows simulated time, ETA and particle-steps/s ("${metaSeen}")`);
 
   // ---- 4. results: summary table, pictures, downloads
   await page.waitForSelector('#results-body table.kv', { timeout: 20000 });
