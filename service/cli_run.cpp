@@ -33,14 +33,14 @@ namespace {
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_interrupt(int) { g_interrupted.store(true); }
 
-std::optional<Scene> load_or_report(const std::string& path) {
-  const SceneLoad load = load_scene_file(path);
+std::optional<SceneLoad> load_or_report(const std::string& path) {
+  SceneLoad load = load_scene_file(path);
   if (!load.ok()) {
     std::cerr << path << ": " << load.violations.size() << " problem(s):\n" << format_violations(load.violations);
     return std::nullopt;
   }
   for (const auto& w : load.warnings) std::cerr << path << ": warning: " << w << "\n";
-  return load.scene;
+  return load;
 }
 
 std::string hms(double s) {
@@ -88,9 +88,11 @@ int cmd_run(const std::vector<std::string>& args) {
   }
   if (scene_path.empty()) throw UsageError("run needs a scene file");
   if (out.empty()) throw UsageError("run needs --out DIR");
-  const auto scene = load_or_report(scene_path);
-  if (!scene) return 2;
+  const auto load = load_or_report(scene_path);
+  if (!load) return 2;
+  const Scene* scene = &*load->scene;
   RunOptions opt;
+  opt.scene_json = load->normalised.dump();
   opt.out_dir = out;
   opt.threads = threads;
   opt.write_frames = frames;
@@ -115,9 +117,9 @@ int cmd_run(const std::vector<std::string>& args) {
 
 int cmd_check(const std::vector<std::string>& args) {
   if (args.size() != 1) throw UsageError("check takes one scene file");
-  const auto scene = load_or_report(args[0]);
-  if (!scene) return 2;
-  std::cout << describe_scene(*scene) << "\n";
+  const auto load = load_or_report(args[0]);
+  if (!load) return 2;
+  std::cout << describe_scene(*load->scene) << "\n";
   return 0;
 }
 

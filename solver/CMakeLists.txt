@@ -1,14 +1,16 @@
 # The SPH library. Two targets so that the numerical core never sees JSON:
 #   snowsph_core  - particles, kernel, neighbour search, physics, time stepping, geometry, VTK output
-#   snowsph_io    - the scene file: JSON -> validated typed Scene (the one place JSON is parsed)
+#   snowsph_io    - files in and out: the scene file (JSON -> validated typed Scene, the one place JSON is
+#                   parsed), summary.json, the mapping outputs, and the run driver that writes them
 add_library(snowsph_core STATIC
   src/neighbor_search.cpp
   src/geometry.cpp
   src/simulation.cpp
   src/vtk_writer.cpp
   src/metrics.cpp
-  src/run.cpp
   src/implicit_viscosity.cpp
+  src/flume.cpp
+  src/avalanche.cpp
   src/snapshot_writer.cpp
 )
 target_include_directories(snowsph_core PUBLIC include)
@@ -24,5 +26,6 @@ add_library(snowsph_io STATIC
   src/scene_json.cpp
   src/summary_json.cpp
   src/map_outputs.cpp
+  src/run.cpp
 )
 target_link_libraries(snowsph_io PUBLIC snowsph_core nlohmann_json::nlohmann_json)

@@ -18,12 +18,15 @@ int up_axis(int dim) { return dim - 1; }
 // Calls emit(p) for the points of one fluid block (cell-centred lattice).
 void block_points(const FluidBlock& b, const SolverConfig& c, const std::function<void(const Vec3&)>& emit) {
   int n[3] = {1, 1, 1};
-  for (int a = 0; a < c.dim; ++a) n[a] = std::max(0, static_cast<int>(std::lround((b.box.max[a] - b.box.min[a]) / c.dx)));
+  const int extra = b.nodes ? 1 : 0;            // a node lattice has one more point per axis
+  const double shift = b.nodes ? 0.0 : 0.5;     // cell-centred: dx/2 inside the faces
+  for (int a = 0; a < c.dim; ++a)
+    n[a] = std::max(0, static_cast<int>(std::lround((b.box.max[a] - b.box.min[a]) / c.dx)) + extra);
   for (int k = 0; k < n[2]; ++k)
     for (int j = 0; j < n[1]; ++j)
       for (int i = 0; i < n[0]; ++i) {
-        Vec3 p{b.box.min.x + (i + 0.5) * c.dx, b.box.min.y + (j + 0.5) * c.dx, 0.0};
-        p.z = c.dim == 3 ? b.box.min.z + (k + 0.5) * c.dx : 0.0;
+        Vec3 p{b.box.min.x + (i + shift) * c.dx, b.box.min.y + (j + shift) * c.dx, 0.0};
+        p.z = c.dim == 3 ? b.box.min.z + (k + shift) * c.dx : 0.0;
         emit(p);
       }
 }
@@ -65,6 +68,41 @@ void wall_points(const Wall& w, const SolverConfig& c, int layers, double spacin
           Vec3 p = w.origin + ((i + s) / nu) * w.u - d * nrm;
           if (c.dim == 3) p += ((j + s) / nv) * w.v;
           emit(p, nrm, d);
+        }
+      continue;
+    }
+    if (w.type == WallType::Profile) {
+      // Rows along the surface at path spacing close to dx, offset by d along the inward normal; staggered.
+      const double S = w.profile.length();
+      const int ns = intervals(S, c.dx), ny = intervals(w.width, c.dx);
+      const double st = (k % 2) ? 0.5 : 0.0;
+      const int less = (k % 2) ? 1 : 0;
+      for (int i = 0; i <= ns - less; ++i) {
+        const double s = S * (i + st) / ns;
+        const Vec3 n = w.profile.normal(s);
+        const Vec3 q = w.profile.point(s) - d * n;
+        for (int j = 0; j <= ny - less; ++j) emit(Vec3{q.x, -0.5 * w.width + w.width * (j + st) / ny, q.z}, n, d);
+      }
+      continue;
+    }
+    if (w.type == WallType::Cylinder) {
+      // Rings of radius R - d, heights from the base up; odd rows turned by half a step (staggered).
+      const double r = w.radius - d;
+      if (r < 0.25 * c.dx) {
+        if (k == 0 || r > -0.25 * c.dx) {  // a thin stake: one column of particles on its axis
+          const int nz = intervals(w.height, c.dx);
+          for (int j = 0; j <= nz; ++j) emit(w.base + Vec3{0, 0, w.height * j / nz}, Vec3{1, 0, 0}, w.radius);
+        }
+        break;
+      }
+      const int na = std::max(3, static_cast<int>(std::lround(2 * M_PI * r / c.dx)));
+      const int nz = intervals(w.height, c.dx);
+      const double st = (k % 2) ? 0.5 : 0.0;
+      for (int j = 0; j <= nz - (k % 2); ++j)
+        for (int a = 0; a < na; ++a) {
+          const double ang = 2 * M_PI * (a + st) / na;
+          const Vec3 n{std::cos(ang), std::sin(ang), 0};
+          emit(w.base + Vec3{r * n.x, r * n.y, w.height * (j + st) / nz}, n, d);
         }
       continue;
     }

@@ -10,10 +10,10 @@ namespace snowsph {
 // out = (M + dt L) x over fluid particles: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls.
 void ImplicitViscositySolver::apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x,
                                     std::vector<Vec3>& out, int threads) const {
-  const std::size_t n = P.size();
+  const std::size_t nf = fluid_->size();
 #pragma omp parallel for num_threads(threads) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!P.is_fluid(i)) { out[i] = Vec3{}; continue; }
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = (*fluid_)[f];
     Vec3 s = diag_[i] * x[i];
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
       const std::uint32_t j = nl.index[k];
@@ -24,10 +24,13 @@ void ImplicitViscositySolver::apply(const Particles& P, const NeighborList& nl, 
 }
 
 void ImplicitViscositySolver::precondition(const Particles& P, const NeighborList& nl, int threads) {
-  const std::size_t n = P.size();
+  const std::size_t n = P.size(), nf = fluid_->size();
   if (pc_ == Preconditioner::Jacobi) {
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) z_[i] = P.is_fluid(i) ? r_[i] * (1.0 / diag_[i]) : Vec3{};
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = (*fluid_)[f];
+      z_[i] = r_[i] * (1.0 / diag_[i]);
+    }
     return;
   }
   // Forward sweep (D + L) y = r, then backward (D + U) z = D y; off-diagonal entries are -c_ij.
@@ -55,11 +58,14 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
                                                  const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
                                                  const std::vector<double>& mu, const std::vector<double>& rho_eff,
                                                  double dt, double tol, int max_iter, int threads,
-                                                 std::vector<Vec3>& v) {
-  const std::size_t n = P.size();
+                                                 const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v) {
+  // Every vector is indexed by particle, but only fluid entries are touched (walls hold no unknowns), so
+  // the work is proportional to the fluid however many boundary particles there are.
+  const std::size_t n = P.size(), nf = fluid.size();
+  fluid_ = &fluid;
   coef_.assign(nl.index.size(), 0.0);
   diag_.assign(n, 0.0);
-  b_.resize(n); r_.resize(n); z_.resize(n); p_.resize(n); q_.resize(n);
+  b_.assign(n, Vec3{}); r_.assign(n, Vec3{}); z_.assign(n, Vec3{}); p_.assign(n, Vec3{}); q_.assign(n, Vec3{});
   const double h = kernel.h(), eta2 = 0.01 * h * h;
   const double support2 = 4.0 * h * h;
 
@@ -67,8 +73,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // diagonal m_i + sum_j c_ij; the right-hand side b = M v.
   double scale2 = 0;
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : scale2)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!P.is_fluid(i)) { b_[i] = Vec3{}; continue; }
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = fluid[f];
     double d = P.mass[i];
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
       const std::uint32_t j = nl.index[k];
@@ -93,11 +99,12 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // Preconditioned CG, one scalar system per component, warm-started from v itself.
   apply(P, nl, v, q_, threads);
 #pragma omp parallel for num_threads(threads) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) r_[i] = P.is_fluid(i) ? b_[i] - q_[i] : Vec3{};
+  for (std::size_t f = 0; f < nf; ++f) { const std::size_t i = fluid[f]; r_[i] = b_[i] - q_[i]; }
   precondition(P, nl, threads);
   double rz[3] = {0, 0, 0}, rr[3] = {0, 0, 0};
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz[:3], rr[:3])
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = fluid[f];
     p_[i] = z_[i];
     for (int c = 0; c < 3; ++c) { rz[c] += r_[i][c] * z_[i][c]; rr[c] += r_[i][c] * r_[i][c]; }
   }
@@ -106,13 +113,13 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     apply(P, nl, p_, q_, threads);
     double pq[3] = {0, 0, 0};
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : pq[:3])
-    for (std::size_t i = 0; i < n; ++i)
-      for (int c = 0; c < 3; ++c) pq[c] += p_[i][c] * q_[i][c];
+    for (std::size_t f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) pq[c] += p_[fluid[f]][c] * q_[fluid[f]][c];
     double alpha[3];
     for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!P.is_fluid(i)) continue;
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid[f];
       for (int c = 0; c < 3; ++c) {
         v[i][c] += alpha[c] * p_[i][c];
         r_[i][c] -= alpha[c] * q_[i][c];
@@ -121,13 +128,17 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     precondition(P, nl, threads);
     double rz_new[3] = {0, 0, 0}, rr_new[3] = {0, 0, 0};
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz_new[:3], rr_new[:3])
-    for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid[f];
       for (int c = 0; c < 3; ++c) { rz_new[c] += r_[i][c] * z_[i][c]; rr_new[c] += r_[i][c] * r_[i][c]; }
+    }
     double beta[3];
     for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid[f];
       for (int c = 0; c < 3; ++c) p_[i][c] = z_[i][c] + beta[c] * p_[i][c];
+    }
     for (int c = 0; c < 3; ++c) { rz[c] = rz_new[c]; rr[c] = rr_new[c]; }
     ++st.iterations;
   }

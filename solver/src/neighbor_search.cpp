@@ -41,20 +41,54 @@ std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
   return c;
 }
 
-void NeighborhoodSearch::update(const std::vector<Vec3>& points) {
+void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include) {
   const std::size_t n = points.size();
+  constexpr std::uint32_t kOut = 0xFFFFFFFFu;  // not binned
   point_cell_.resize(n);
   std::fill(cell_start_.begin(), cell_start_.end(), 0u);
+  std::size_t binned = 0;
   for (std::size_t i = 0; i < n; ++i) {
+    if (include && !(*include)[i]) { point_cell_[i] = kOut; continue; }
     const auto c = cell_of(points[i]);
     point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
     ++cell_start_[point_cell_[i] + 1];
+    ++binned;
   }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
   // Counting sort: stable, so points within a cell keep their relative order (deterministic neighbour order).
-  sorted_.resize(n);
+  sorted_.resize(binned);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) sorted_[fill[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < n; ++i)
+    if (point_cell_[i] != kOut) sorted_[fill[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
+}
+
+void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
+                                        std::vector<std::uint8_t>& mark) const {
+  const std::size_t n = points.size();
+  cell_flag_.assign(cell_start_.size() - 1, 0);
+  const int dz = dim_ == 3 ? 1 : 0;
+  // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!source[i]) continue;
+    const auto c = cell_of(points[i]);
+    for (int oz = -dz; oz <= dz; ++oz)
+      for (int oy = -1; oy <= 1; ++oy)
+        for (int ox = -1; ox <= 1; ++ox) {
+          int cc[3] = {c[0] + ox, c[1] + oy, c[2] + oz};
+          bool skip = false;
+          for (int a = 0; a < 3; ++a) {
+            if (cc[a] >= 0 && cc[a] < n_[a]) continue;
+            if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
+            else skip = true;
+          }
+          if (!skip) cell_flag_[linear(cc[0], cc[1], cc[2])] = 1;
+        }
+  }
+  mark.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = cell_of(points[i]);
+    mark[i] = source[i] || cell_flag_[linear(c[0], c[1], c[2])];
+  }
 }
 
 void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, NeighborList& out, int threads,

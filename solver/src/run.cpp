@@ -3,8 +3,11 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <stdexcept>
 
+#include "snowsph/map_outputs.hpp"
+#include "snowsph/snapshot_writer.hpp"
 #include "snowsph/vtk_writer.hpp"
 
 namespace snowsph {
@@ -27,6 +30,25 @@ void write_series_csv(const std::filesystem::path& file, const std::vector<Named
   std::filesystem::rename(tmp, file);
 }
 
+namespace {
+
+// front.csv, the deposit and peak-speed grids and the footprint of a flume run.
+void write_avalanche_files(const std::filesystem::path& dir, const Flume& f, const AvalancheResult& a) {
+  std::vector<NamedValues> rows;
+  for (std::size_t k = 0; k < a.t_s.size(); ++k)
+    rows.push_back({{"t_s", a.t_s[k]}, {"front_s_m", a.front_s_m[k]}, {"front_max_s_m", a.front_max_s_m[k]},
+                    {"front_speed_m_s", a.front_speed_m_s[k]}});
+  write_series_csv(dir / "front.csv", rows);
+  write_esri_ascii(dir / "deposit.asc", a.deposit, f.georeference);
+  write_esri_ascii(dir / "peak_velocity.asc", a.peak_speed, f.georeference);
+  const nlohmann::json extra = {{"volume_m3", a.volume_m3}, {"runout_m", a.runout_m},
+                                {"lost_kg", a.lost_kg}, {"units", "m"}};
+  write_text_file_atomically(dir / "deposit.geojson",
+                             deposit_geojson(a.deposit, a.threshold_m, f.georeference, extra).dump(1) + "\n");
+}
+
+}  // namespace
+
 RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   using clock = std::chrono::steady_clock;
   const auto t_start = clock::now();
@@ -43,11 +65,24 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   std::vector<std::pair<double, std::string>> pvd;
   if (write) std::filesystem::create_directories(opt.out_dir);
   if (frames) std::filesystem::create_directories(opt.out_dir / "frames");
+  std::unique_ptr<SnapshotWriter> h5;
+  if (frames && opt.write_snapshots)
+    h5 = std::make_unique<SnapshotWriter>(opt.out_dir / "snapshots.h5", opt.scene_json, scene.solver.dim);
+  std::optional<AvalancheMonitor> avalanche;
+  if (scene.flume) avalanche.emplace(*scene.flume, scene.solver);
+  auto row = [&] {
+    NamedValues r = series_row(sim, scene.metrics);
+    if (avalanche)
+      for (auto& kv : avalanche->sample(sim)) r.push_back(std::move(kv));
+    return r;
+  };
 
   auto write_frame = [&] {
     char name[64];
     std::snprintf(name, sizeof name, "frames/frame_%05zu.vtp", pvd.size());
-    write_vtp(opt.out_dir / name, sim.particles(), sim.pressure());
+    const std::vector<double> p = sim.pressure();
+    write_vtp(opt.out_dir / name, sim.particles(), p);
+    if (h5) h5->append(sim.time(), sim.particles(), p, sim.viscosity());
     pvd.emplace_back(sim.time(), name);
     res.frames.emplace_back(name);
     write_pvd(opt.out_dir / "frames.pvd", pvd);
@@ -59,7 +94,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   const double eps = 1e-9 * std::max(1.0, rc.end_time);
   auto outputs = [&] {
     if (sim.time() + eps >= next_row) {
-      res.series.push_back(series_row(sim, scene.metrics));
+      res.series.push_back(row());
       while (next_row <= sim.time() + eps) next_row += rc.output_interval;
     }
     if (frames && sim.time() + eps >= next_frame) {
@@ -96,8 +131,9 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
     progress(false);
   }
   // Always close with the last state (a frame and a row), also for runs that stopped early.
-  if (res.series.empty() || res.series.back()[0].second != sim.time()) res.series.push_back(series_row(sim, scene.metrics));
+  if (res.series.empty() || res.series.back()[0].second != sim.time()) res.series.push_back(row());
   if (frames && (pvd.empty() || pvd.back().first != sim.time())) write_frame();
+  if (h5) h5->close();
   progress(true);
 
   res.steps = sim.steps();
@@ -112,7 +148,11 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   res.viscosity_cap_hits = sim.viscosity_cap_hits();
   res.viscosity_evaluations = sim.viscosity_evaluations();
   res.viscous = sim.viscous_solve_stats();
+  res.lost_particles = sim.lost_count();
+  res.lost_mass = sim.lost_mass();
+  if (avalanche) res.avalanche = avalanche->finish(sim, res.initial_mass, res.boundary_particles);
   if (write) write_series_csv(opt.out_dir / "series.csv", res.series);
+  if (write && res.avalanche) write_avalanche_files(opt.out_dir, *scene.flume, *res.avalanche);
   return res;
 }
 

@@ -22,9 +22,10 @@ namespace {
 constexpr int kReorderInterval = 25;   // least steps between renumberings along the cell order
 constexpr double kSkinFraction = kNeighborSkinFraction;
 
+// a <- a[order]; order may be shorter than a (particles left out are removed).
 template <class T>
 void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
-  scratch.resize(a.size());
+  scratch.resize(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = a[order[k]];
   a.swap(scratch);
 }
@@ -45,6 +46,8 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   viscous_solver_.set_preconditioner(cfg.material.solver_sgs ? Preconditioner::SymmetricGaussSeidel
                                                              : Preconditioner::Jacobi);
   for (auto& x : P_.x) x = search_.wrap(x);
+  passive_.resize(P_.size());
+  for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;
   update_neighbors(true, true);
 }
 
@@ -61,19 +64,57 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     }
     if (dmax2 <= lim2) return;
   }
+  bool renumbered = false;
   if (allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval) {
     reorder_by_cell();
     last_reorder_step_ = steps_;
+    renumbered = true;
   }
-  search_.update(P_.x);
+  const std::size_t nb = P_.size();
+  if (cfg_.skip_unreached_boundary) {
+    // Bin only the fluid and the boundary particles some fluid can reach before the next build. Within a
+    // step (predictor -> corrector) the set only grows, so a particle's update is never cut in half; a
+    // newly reached one starts the step from its current state, as it would have with nothing skipped.
+    fluid_mask_.resize(nb);
+    for (std::size_t i = 0; i < nb; ++i) fluid_mask_[i] = P_.kind[i] == Kind::Fluid;
+    const bool mid_step = !allow_reorder && !renumbered && bin_mask_.size() == nb;
+    std::vector<std::uint8_t> previous;
+    if (mid_step) previous = bin_mask_;
+    search_.mark_reachable(P_.x, fluid_mask_, bin_mask_);
+    if (mid_step)
+      for (std::size_t i = 0; i < nb; ++i) {
+        if (previous[i]) { bin_mask_[i] = 1; continue; }
+        if (bin_mask_[i] && rho0_.size() == nb) rho0_[i] = P_.rho[i];
+      }
+    search_.update(P_.x, &bin_mask_);
+  } else {
+    bin_mask_.assign(nb, 1);
+    search_.update(P_.x);
+  }
   search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
+  active_.clear();
+  for (std::size_t i = 0; i < nb; ++i)
+    if (bin_mask_[i]) active_.push_back(static_cast<std::uint32_t>(i));
   x_built_ = P_.x;
   ++list_builds_;
 }
 
 void Simulation::reorder_by_cell() {
   search_.update(P_.x);
-  const auto order = search_.cell_order();  // copy: update() below would overwrite it
+  auto order = search_.cell_order();  // copy: update() below would overwrite it
+  if (cfg_.loss.enabled) {
+    // Fluid that fell off the flume leaves the simulation here (its mass is kept in the balance).
+    std::size_t kept = 0;
+    for (const std::uint32_t i : order) {
+      if (P_.kind[i] == Kind::Fluid && cfg_.loss.lost(P_.x[i])) {
+        ++lost_count_;
+        lost_mass_ += P_.mass[i];
+        continue;
+      }
+      order[kept++] = i;
+    }
+    order.resize(kept);
+  }
   std::vector<Vec3> sv;
   std::vector<double> sd;
   std::vector<Kind> sk;
@@ -87,7 +128,29 @@ void Simulation::reorder_by_cell() {
   permute(P_.wall_normal, order, sv);
   permute(P_.wall_depth, order, sd);
   passive_.resize(P_.size());
-  for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;
+  fluid_idx_.clear();
+  for (std::size_t i = 0; i < P_.size(); ++i) {
+    passive_[i] = P_.kind[i] != Kind::Fluid;
+    if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
+  }
+  n_fluid_ = fluid_idx_.size();
+  bin_mask_.clear();
+}
+
+std::vector<double> Simulation::pressure() const {
+  std::vector<double> p(P_.size());
+  for (std::size_t i = 0; i < P_.size(); ++i) {
+    const double r = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+    p[i] = physics::tait_pressure(r, cfg_.rho0, B_, cfg_.gamma);
+  }
+  return p;
+}
+
+std::vector<double> Simulation::viscosity() const {
+  std::vector<double> mu(P_.size(), 0.0);
+  if (mu_.size() == P_.size())
+    for (const std::uint32_t i : active_) mu[i] = mu_[i];
+  return mu;
 }
 
 double Simulation::mean_neighbors() const {
@@ -126,12 +189,13 @@ Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const 
 }
 
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
-void Simulation::evaluate() {
+void Simulation::evaluate(bool viscosity_needed) {
   const std::size_t n = P_.size();
   p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
   const double mu = cfg_.material.viscosity;
-  const bool viscous = cfg_.material.viscous();
+  // The implicit treatment takes mu_eq from the half-step evaluation only, so the first one skips it.
+  const bool viscous = cfg_.material.viscous() && viscosity_needed;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
   const bool implicit = cfg_.material.treatment == ViscosityTreatment::Implicit;
@@ -151,8 +215,10 @@ void Simulation::evaluate() {
   const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);  // linearised hydrostatic density difference per m
   // (eta2 = 0.01 h^2 also guards the Morris viscous term below.)
 
+  const std::size_t na = active_.size();
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
     const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
     p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
@@ -163,10 +229,13 @@ void Simulation::evaluate() {
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
     double drho = 0, diffusion = 0;
     const Vec3 xi = x[i], vi = v[i];
     const bool fluid_i = P_.is_fluid(i);
+    // Velocity gradient G_ab = -sum_j V_j (v_i - v_j)_a (grad_i W_ij)_b in the same pass (as strain_rate()).
+    double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
       const std::uint32_t j = nl_.index[k];
       const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
@@ -175,6 +244,14 @@ void Simulation::evaluate() {
       const Vec3 gw = Fij * d;  // grad_i W_ij
       const Vec3 vij = vi - v[j];
       drho += m[j] * dot(vij, gw);
+      if (viscous) {
+        const double vol = m[j] / rho_eff_[j];
+        const Vec3 vg = P_.is_fluid(j) ? vij
+                        : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
+                                  : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * v[j];
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vg[a] * gw[b];
+      }
       if (delta > 0 && fluid_i && P_.is_fluid(j)) {
         // psi_ij . grad_i W_ij with psi_ij = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2): fluid pairs only.
         const double drho_dyn = (rho[j] - rho[i]) - rhoH_coef * dot(up, d);
@@ -183,12 +260,12 @@ void Simulation::evaluate() {
     }
     drho_[i] = drho + dd_coef * diffusion;
     if (viscous) {
-      const Sym3 eps = strain_rate(i, v);
+      const Sym3 eps = physics::deviatoric_strain_rate(G, cfg_.dim);
       double mu_i = mu;
       if (bingham) {
         // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11), then the cap.
         mu_i = bmc.viscosity(rheology::shear_rate(eps), p_[i]);
-        if (mu_i > mu_cap) { mu_i = mu_cap; ++capped; }
+        if (mu_i > mu_cap) { mu_i = mu_cap; capped += fluid_i; }
         mu_max = std::max(mu_max, mu_i);
       }
       mu_[i] = mu_i;
@@ -196,7 +273,8 @@ void Simulation::evaluate() {
     }
   }
 
-  if (bingham) { cap_hits_ += capped; mu_evals_ += static_cast<std::int64_t>(n); }
+  // Cap statistics count fluid particles only (a wall's mu_eq is never used: see the Morris term below).
+  if (bingham && viscous) { cap_hits_ += capped; mu_evals_ += static_cast<std::int64_t>(n_fluid_); }
   mu_max_ = mu_max;
 
   // Pass 2: momentum for fluid particles; boundary particles stay fixed.
@@ -207,7 +285,8 @@ void Simulation::evaluate() {
   const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
   const bool morris_form = viscous_force && !tensor_form;
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
     if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
     const Vec3 xi = x[i], vi = v[i];
     const double pi_r2 = p_rho2_[i];
@@ -246,13 +325,14 @@ bool Simulation::step() {
   if (diag_) return false;
   update_neighbors(true);
   const std::size_t n = P_.size();
-  evaluate();
+  evaluate(cfg_.material.treatment != ViscosityTreatment::Implicit);
 
   // Time step from the rates at t^n.
   double vmax = 0, amax = 0;
+  const std::size_t nf = fluid_idx_.size();
 #pragma omp parallel for num_threads(threads_) reduction(max : vmax, amax)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!P_.is_fluid(i)) continue;
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = fluid_idx_[f];
     vmax = std::max(vmax, norm(P_.v[i]));
     amax = std::max(amax, norm(acc_[i]));
   }
@@ -271,10 +351,14 @@ bool Simulation::step() {
   }
 
   // Predictor (eq 36-37): half step with the rates at t^n.
-  x0_ = P_.x; v0_ = P_.v; rho0_ = P_.rho;
+  // Only the particles taking part are saved and advanced (skipped boundary particles do not change).
+  x0_.resize(n); v0_.resize(n); rho0_.resize(n);
   const double hdt = 0.5 * dt;
+  std::size_t na = active_.size();
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    x0_[i] = P_.x[i]; v0_[i] = P_.v[i]; rho0_[i] = P_.rho[i];
     P_.rho[i] = rho0_[i] + hdt * drho_[i];
     if (!P_.is_fluid(i)) continue;
     P_.x[i] = search_.wrap(x0_[i] + hdt * v0_[i]);
@@ -283,8 +367,10 @@ bool Simulation::step() {
   update_neighbors(false);
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
+  na = active_.size();  // the set may have grown with the half-step's list
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
     const double rho_half = rho0_[i] + hdt * drho_[i];
     P_.rho[i] = 2.0 * rho_half - rho0_[i];
     if (!P_.is_fluid(i)) {
@@ -298,7 +384,7 @@ bool Simulation::step() {
   }
 
   if (implicit && cfg_.material.viscous() && !viscous_step(dt)) {
-    P_.x = x0_; P_.v = v0_; P_.rho = rho0_;
+    restore_step_start();
     update_neighbors(false, true);
     return false;
   }
@@ -306,7 +392,7 @@ bool Simulation::step() {
   const double t_new = t_ + dt;
   if (!check(steps_ + 1, t_new)) {
     // Roll back so that only finite, in-bounds states are ever visible.
-    P_.x = x0_; P_.v = v0_; P_.rho = rho0_;
+    restore_step_start();
     update_neighbors(false, true);  // the list must match the restored state
     return false;
   }
@@ -317,7 +403,13 @@ bool Simulation::step() {
   dt_stats_.max = std::max(dt_stats_.max, dt);
   dt_stats_.sum += dt;
   ++dt_stats_.governed[which];
+  active_boundary_sum_ += static_cast<std::int64_t>(active_boundary());
+  active_boundary_max_ = std::max(active_boundary_max_, active_boundary());
   return true;
+}
+
+void Simulation::restore_step_start() {
+  for (const std::uint32_t i : active_) { P_.x[i] = x0_[i]; P_.v[i] = v0_[i]; P_.rho[i] = rho0_[i]; }
 }
 
 // Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
@@ -326,8 +418,7 @@ bool Simulation::step() {
 bool Simulation::viscous_step(double dt) {
   const auto t0 = std::chrono::steady_clock::now();
   update_neighbors(false);
-  const std::size_t n = P_.size();
-  for (std::size_t i = 0; i < n; ++i) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+  for (const std::uint32_t i : active_) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
   v_explicit_ = P_.v;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
@@ -340,13 +431,15 @@ bool Simulation::viscous_step(double dt) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
       // explicit velocities. Without it mu_eq lags by half a step and yield depends on dt.
 #pragma omp parallel for num_threads(threads_) schedule(static)
-      for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+        const std::size_t i = fluid_idx_[f];
         mu_[i] = cfg_.material.bingham.viscosity(rheology::shear_rate(strain_rate(i, P_.v)), p_[i]);
+      }
       v_picard_ = P_.v;
       P_.v = v_explicit_;
     }
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
-                               cfg_.material.solver_max_iterations, threads_, P_.v);
+                               cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v);
     ++passes;
     ++s.solves;
     s.iterations += st.iterations;
@@ -358,8 +451,8 @@ bool Simulation::viscous_step(double dt) {
       // Converged when the velocities moved less than picard_tol of their own size since the last pass.
       double dv2 = 0, v2 = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : dv2, v2)
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!P_.is_fluid(i)) continue;
+      for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+        const std::size_t i = fluid_idx_[f];
         const Vec3 d = P_.v[i] - v_picard_[i];
         dv2 += dot(d, d);
         v2 += dot(P_.v[i], P_.v[i]);
@@ -378,8 +471,10 @@ bool Simulation::viscous_step(double dt) {
     return false;
   }
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    if (P_.is_fluid(i)) P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * (P_.v[i] - v_explicit_[i]));
+  for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+    const std::size_t i = fluid_idx_[f];
+    P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * (P_.v[i] - v_explicit_[i]));
+  }
   return true;
 }
 
@@ -388,8 +483,10 @@ bool Simulation::check(std::int64_t step, double t) {
   const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
   const Box& D = cfg_.domain;
   std::size_t bad = n;
+  const std::size_t na = active_.size();
 #pragma omp parallel for num_threads(threads_) reduction(min : bad)
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
     if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); continue; }
     if (!P_.is_fluid(i)) continue;
     const double q = P_.rho[i] / cfg_.rho0;

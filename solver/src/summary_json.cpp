@@ -1,9 +1,61 @@
 #include "snowsph/summary_json.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <stdexcept>
 
 namespace snowsph {
+namespace {
+
+nlohmann::json ring_json(const std::vector<std::array<double, 2>>& ring) {
+  nlohmann::json r = nlohmann::json::array();
+  for (const auto& p : ring) r.push_back({p[0], p[1]});
+  return r;
+}
+
+template <class T>
+nlohmann::json opt(const std::optional<T>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+
+// summary.json's "avalanche" object (docs/output-format.md).
+nlohmann::json avalanche_json(const Flume& f, const AvalancheResult& a) {
+  using nlohmann::json;
+  const FlumeProfile& p = f.profile;
+  json obstacles = json::array();
+  for (const auto& ring : f.obstacle_outlines()) obstacles.push_back(ring_json(ring));
+  const auto& d = a.deposit;
+  return {
+      {"flume", {{"slope_angle_deg", f.slope_angle_deg}, {"slope_length_m", f.slope_length},
+                 {"runout_length_m", f.runout_length}, {"width_m", f.width}, {"fillet_radius_m", f.fillet_radius},
+                 {"corner_x_m", p.corner_x()}, {"top_z_m", p.top_z()}, {"foot_s_m", p.foot_s()},
+                 {"end_s_m", p.length()}, {"end_x_m", p.end_x()}, {"outline_plan_m", ring_json(f.outline())}}},
+      {"obstacle_type", to_string(f.obstacle.type)},
+      {"obstacles_plan_m", obstacles},
+      {"obstacle_s_m", opt(a.obstacle_s_m)},
+      {"runout_m", a.runout_m},
+      {"runout_from_foot_m", a.runout_from_foot_m},
+      {"front_max_m", a.front_max_m},
+      {"stop_time_s", opt(a.stop_time_s)},
+      {"max_front_speed_m_s", a.max_front_speed_m_s},
+      {"front", {{"t_s", a.t_s}, {"s_p99_m", a.front_s_m}, {"s_max_m", a.front_max_s_m}, {"speed_m_s", a.front_speed_m_s}}},
+      {"deposit", {{"cell_m", d.cell}, {"x0_m", d.x0}, {"y0_m", d.y0}, {"nx", d.nx}, {"ny", d.ny},
+                   {"thickness_m", d.value}, {"threshold_m", a.threshold_m}, {"area_m2", a.area_m2},
+                   {"volume_m3", a.volume_m3}, {"max_thickness_m", a.max_thickness_m},
+                   {"max_at_m", {a.max_at_m[0], a.max_at_m[1]}},
+                   {"bounds_m", a.bounds_m ? json(*a.bounds_m) : json(nullptr)},
+                   {"lateral_spread_m", a.lateral_spread_m}}},
+      {"peak_speed_max_m_s", *std::max_element(a.peak_speed.value.begin(), a.peak_speed.value.end())},
+      {"profile", {{"s_m", a.profile.s_m}, {"x_m", a.profile.x_m}, {"surface_z_m", a.profile.surface_z_m},
+                   {"thickness_m", a.profile.thickness_m}}},
+      {"mass", {{"total_kg", a.total_kg}, {"on_flume_kg", a.on_flume_kg}, {"lost_kg", a.lost_kg},
+                {"lost_particles", a.lost_particles},
+                {"lost_fraction", a.total_kg > 0 ? a.lost_kg / a.total_kg : 0.0},
+                {"upslope_of_obstacle_fraction", opt(a.upslope_of_obstacle_fraction)}}},
+      {"boundary", {{"made", a.boundary_made}, {"active_mean", a.active_boundary_mean},
+                    {"active_max", a.active_boundary_max}}},
+  };
+}
+
+}  // namespace
 
 nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) {
   using nlohmann::json;
@@ -36,7 +88,9 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
       {"time_step", {{"min_s", r.steps ? r.dt.min : 0.0}, {"max_s", r.dt.max}, {"mean_s", mean_dt},
                      {"governed_by", {{"courant", r.dt.governed[0]}, {"force", r.dt.governed[1]},
                                       {"viscous", r.dt.governed[2]}}}}},
-      {"mass", {{"initial_kg", r.initial_mass}, {"final_kg", r.final_mass}}},
+      {"mass", {{"initial_kg", r.initial_mass}, {"final_kg", r.final_mass}, {"lost_kg", r.lost_mass},
+                {"lost_particles", r.lost_particles}}},
+      {"boundary_skipping", c.skip_unreached_boundary},
       {"solver", {{"integrator", "predictor_corrector"}, {"kernel", "cubic_spline"}, {"dx_m", c.dx},
                   {"h_m", c.h()}, {"c0_m_s", c.c0()}, {"material", to_string(c.material.model)},
                   {"viscosity_Pa_s", c.material.viscosity}, {"boundary", "dynamic"},
@@ -62,6 +116,7 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
                                                      ? json(static_cast<double>(r.viscosity_cap_hits) / r.viscosity_evaluations)
                                                      : json(nullptr)}}},
       {"metrics", metrics},
+      {"avalanche", scene.flume && r.avalanche ? avalanche_json(*scene.flume, *r.avalanche) : nlohmann::json(nullptr)},
   };
 }
 

@@ -33,6 +33,7 @@ StillWaterResult still_water(const std::string& scene_file) {
   }
   const auto& P = sim.particles();
   double num = 0, den = 0;
+  const std::vector<double> pressure = sim.pressure();
   for (std::size_t i = 0; i < P.size(); ++i) {
     if (!P.is_fluid(i)) continue;
     for (int a = 0; a < s.solver.dim; ++a)  // the first boundary row lies dx/2 outside each wall face
@@ -40,7 +41,7 @@ StillWaterResult still_water(const std::string& scene_file) {
     const double depth = H - P.x[i][up];
     if (depth < 2 * dx) continue;
     const double expect = s.solver.rho0 * g * depth;
-    num += std::pow(sim.pressure()[i] - expect, 2);
+    num += std::pow(pressure[i] - expect, 2);
     den += expect * expect;
   }
   r.pressure_l2 = std::sqrt(num / den);

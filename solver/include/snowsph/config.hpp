@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "snowsph/flume.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/rheology.hpp"
 #include "snowsph/vec.hpp"
@@ -81,6 +82,10 @@ struct SolverConfig {
   double density_ratio_max = 1.25;
   Box domain;                  // a particle outside it has escaped (unstable)
   std::array<bool, 3> periodic{false, false, false};
+  // Boundary particles that no fluid particle can reach (none in their neighbour cells when the list is built)
+  // are skipped entirely: not binned, no density update, no neighbour work. Results are unchanged.
+  bool skip_unreached_boundary = true;
+  LossRule loss;               // flume scenes: fluid that fell off is removed and counted
 
   double h() const { return h_factor * dx; }
   double g_magnitude() const { return norm(gravity); }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "snowsph/config.hpp"
+#include "snowsph/flume.hpp"
 #include "snowsph/particles.hpp"
 
 namespace snowsph {
@@ -16,9 +17,14 @@ struct FluidBlock {
   Box box;               // the fluid volume, m; particles fill it on a cell-centred lattice of spacing dx
   Vec3 velocity{};       // initial velocity, m/s
   bool hydrostatic = true;  // initial density from the hydrostatic pressure under the block's top face
+  // Lattice: cell-centred (particles dx/2 inside the faces, volume exact) or on the nodes including the faces
+  // (n = L/dx + 1 per axis: the 31^3 particles of Abdelrazek et al.'s 0.3 m cube at dx = 0.01 m).
+  bool nodes = false;
 };
 
-enum class WallType { Tank, SolidBox, Rectangle };
+// Profile: a flume surface (FlumeProfile) extruded across `width`, fluid above. Cylinder: a solid upright
+// cylinder (a stake) standing on z = base.z, fluid outside.
+enum class WallType { Tank, SolidBox, Rectangle, Profile, Cylinder };
 
 struct Wall {
   WallType type = WallType::Tank;
@@ -27,6 +33,10 @@ struct Wall {
   Vec3 origin, u, v;     // Rectangle: corner and edge vectors (v unused in 2-D), m
   bool flip = false;     // Rectangle: the fluid side is +n, n = u x v (3-D) or u rotated +90 deg (2-D); flip: -n
   bool tile = false;     // Rectangle: one tile of a periodic axis, so no points on the far edges
+  FlumeProfile profile;  // Profile only
+  double width = 0;      // Profile: lateral extent, centred on y = 0, m
+  Vec3 base;             // Cylinder: centre of the base, m
+  double radius = 0, height = 0;  // Cylinder, m
   Kind kind = Kind::Wall;
 };
 

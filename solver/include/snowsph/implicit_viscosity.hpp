@@ -40,13 +40,14 @@ class ImplicitViscositySolver {
   ViscousSolveStats solve(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                           const CubicSplineKernel& kernel, const std::vector<double>& mu,
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
-                          std::vector<Vec3>& v);
+                          const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v);  // fluid: their indices
 
  private:
   void apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, std::vector<Vec3>& out,
              int threads) const;
   void precondition(const Particles& P, const NeighborList& nl, int threads);  // z_ = M^-1 r_
   Preconditioner pc_;
+  const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
   std::vector<double> coef_, diag_;
   std::vector<Vec3> b_, r_, z_, p_, q_;
 };

@@ -32,8 +32,14 @@ class NeighborhoodSearch {
   // domain, which then must be at least 3 radii long on that axis (throws std::invalid_argument otherwise).
   NeighborhoodSearch(double radius, const Box& domain, std::array<bool, 3> periodic, int dim);
 
-  // Bins the points; must be called whenever they moved before find_neighbors()/cell_order().
-  void update(const std::vector<Vec3>& points);
+  // Bins the points; must be called whenever they moved before find_neighbors()/cell_order(). With
+  // `include`, only points with include[i] != 0 are binned: the others are invisible to find_neighbors() (and
+  // get empty lists if passive) and absent from cell_order().
+  void update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include = nullptr);
+  // mark[i] = 1 when point i is a source or some source point lies in the 3^dim cells around i's cell, i.e.
+  // when a source might be within the radius of i; 0 otherwise (no source can reach i).
+  void mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
+                      std::vector<std::uint8_t>& mark) const;
   // Permutation p such that points[p[0]], points[p[1]], ... are in cell order (valid after update()).
   const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
   // Fills out with every pair closer than the radius (as binned by the last update()). When `wanted` is
@@ -80,6 +86,7 @@ class NeighborhoodSearch {
   std::vector<std::uint32_t> cell_start_;  // size ncells+1
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
+  mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell
   mutable std::vector<std::vector<std::uint32_t>> buf_;
   mutable std::vector<std::uint32_t> scratch_a_, scratch_b_;  // transpose of passive pairs  // per-thread scratch, kept to avoid reallocation
 };

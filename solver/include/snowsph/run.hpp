@@ -1,5 +1,7 @@
 // The run driver shared by the command line and the service's workers: builds the particles, steps the
-// simulation to the end time (or a stop), writes series.csv and the VTK frames, and returns a summary.
+// simulation to the end time (or a stop), writes series.csv, the VTK frames and snapshots.h5, and for flume
+// scenes front.csv, deposit.asc, peak_velocity.asc and deposit.geojson (docs/output-format.md); returns the
+// figures of the summary (summary_json.hpp turns them into summary.json, which the caller writes).
 #pragma once
 #include <atomic>
 #include <filesystem>
@@ -7,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "snowsph/avalanche.hpp"
 #include "snowsph/metrics.hpp"
 #include "snowsph/scene.hpp"
 #include "snowsph/simulation.hpp"
@@ -39,6 +42,8 @@ struct RunOptions {
   std::function<void(const Progress&)> on_progress;  // called about every progress_interval wall seconds
   double progress_interval = 0.5;                    // s
   const std::atomic<bool>* cancel = nullptr;         // checked every step
+  std::string scene_json;  // the (normalised) scene text, kept in snapshots.h5 for provenance
+  bool write_snapshots = true;  // snapshots.h5 beside the VTK frames
 };
 
 struct RunResult {
@@ -58,6 +63,9 @@ struct RunResult {
   Simulation::SolveStats viscous;  // implicit-viscosity statistics
   std::vector<NamedValues> series;  // the series.csv rows
   std::vector<std::string> frames;  // written VTK files, relative to out_dir
+  std::optional<AvalancheResult> avalanche;  // flume scenes
+  std::size_t lost_particles = 0;   // removed by the loss rule
+  double lost_mass = 0;             // kg
 };
 
 RunResult run_scene(const Scene& scene, const RunOptions& opt);

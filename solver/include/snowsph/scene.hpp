@@ -1,6 +1,7 @@
 // A scene as the solver receives it: typed and validated (see scene_json.hpp for the file format).
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,7 @@ struct Scene {
   Geometry geometry;
   RunControl run;
   CaseMetrics metrics;
+  std::optional<Flume> flume;  // the avalanche flume (its particles are already in geometry; kept for metrics)
 };
 
 }  // namespace snowsph

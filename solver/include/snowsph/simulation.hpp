@@ -57,9 +57,21 @@ class Simulation {
   const std::optional<Diagnostic>& diagnostic() const { return diag_; }
   const SolverConfig& config() const { return cfg_; }
   const Particles& particles() const { return P_; }
-  const std::vector<double>& pressure() const { return p_; }
+  // Pressure of every particle from its density (eq 29; walls floored at rho0), Pa. Computed on demand for
+  // outputs: the step itself only evaluates the particles it needs.
+  std::vector<double> pressure() const;
+  // mu_eq of every particle at the last evaluation (0 where not evaluated, or inviscid), Pa s.
+  std::vector<double> viscosity() const;
   int threads() const { return threads_; }
   std::size_t fluid_count() const { return n_fluid_; }
+  // Fluid removed by the scene's loss rule (fell off the flume): count and mass, kg.
+  std::size_t lost_count() const { return lost_count_; }
+  double lost_mass() const { return lost_mass_; }
+  // Boundary particles taking part in the current step (all of them unless unreached ones are skipped), and
+  // the per-step sum and maximum over the run.
+  std::size_t active_boundary() const { return active_.size() - n_fluid_; }
+  std::int64_t active_boundary_sum() const { return active_boundary_sum_; }
+  std::size_t active_boundary_max() const { return active_boundary_max_; }
   double mean_neighbors() const;  // over fluid particles within 2h (not counting the list's skin)
   std::int64_t neighbor_list_builds() const { return list_builds_; }
 
@@ -81,12 +93,14 @@ class Simulation {
   const SolveStats& viscous_solve_stats() const { return solve_stats_; }
 
  private:
-  void evaluate();            // rates drho_, acc_ at the current state
+  // Rates drho_, acc_ at the current state; viscosity_needed = false skips mu_eq and the stress.
+  void evaluate(bool viscosity_needed = true);
   void reorder_by_cell();     // renumbers particles along the grid's cell order
   // Rebuilds the neighbour list if a particle moved more than half the skin since the last build (or
   // `force`); renumbers particles first when `allow_reorder` and enough steps have passed.
   void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
+  void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
   bool viscous_step(double dt);
   Sym3 strain_rate(std::size_t i, const std::vector<Vec3>& vel) const;
   void wall_ghost_velocities(std::vector<Vec3>& out) const;  // implicit viscosity after the explicit step; false: did not converge
@@ -112,6 +126,14 @@ class Simulation {
   std::int64_t last_reorder_step_ = -1'000'000;
   std::int64_t list_builds_ = 0;
   std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
+  // The particles each loop visits: fluid plus the boundary particles some fluid can reach (or all), in index
+  // order; the fluid alone (for the viscous solve); which ones are binned in the grid.
+  std::vector<std::uint32_t> active_, fluid_idx_;
+  std::vector<std::uint8_t> fluid_mask_, bin_mask_;
+  std::int64_t active_boundary_sum_ = 0;
+  std::size_t active_boundary_max_ = 0;
+  std::size_t lost_count_ = 0;
+  double lost_mass_ = 0;
   std::vector<double> p_, drho_;
   std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
   std::vector<Vec3> acc_;
