@@ -702,7 +702,20 @@ async function renderResults() {
   if (res.scene && !names[id]) { rememberName(id, res.scene); refreshJobList(); }
   const parts = [h('p', { class: 'result-head' }, [h('strong', { text: `${res.scene ?? jobName(j)} · ${shortId(id)}` }), ` — ${res.status ?? j.status}`])];
   const tables = h('div', { class: 'tables' }, summaryTables(res));
-  parts.push(tables);
+  if (av) {
+    // The numbers an analyst looks for first; the full tables follow the pictures.
+    const d = av.deposit ?? {};
+    const stat = (label, v, unit) => h('div', { class: 'stat' }, [h('dt', { text: label }), h('dd', {}, [String(v), v !== '—' && unit ? h('span', { class: 'unit', text: ` ${unit}` }) : null])]);
+    parts.push(h('dl', { class: 'stats' }, [
+      stat('Run-out s', fmt(av.runout_m), 'm'),
+      stat('Beyond the slope foot', fmt(av.runout_from_foot_m), 'm'),
+      stat('Stop time', av.stop_time_s === null ? 'not stopped' : fmt(av.stop_time_s), av.stop_time_s === null ? '' : 's'),
+      stat('Max front speed', fmt(av.max_front_speed_m_s), 'm/s'),
+      stat('Deposit area', fmt(d.area_m2), 'm²'),
+      stat('Deposit volume', fmt(d.volume_m3), 'm³'),
+      stat('Max thickness', isNum(d.max_thickness_m) ? fmt(d.max_thickness_m * 100) : '—', 'cm'),
+    ]));
+  } else parts.push(tables);
   if (av) {
     // Front position vs time: the selected run plus every run ticked for comparison.
     const ids = [id, ...[...state.compare].filter((c) => c !== id)];
@@ -728,6 +741,7 @@ async function renderResults() {
       av.deposit && av.deposit.nx ? figure('fig-map', 'Deposit thickness, plan view', depositMap(av, { width: W })) : null,
       av.profile && av.profile.surface_z_m ? figure('fig-side', 'Side view of the final deposit', sideView(av, { width: W })) : null,
     ]));
+    parts.push(h('h3', { text: 'Summary' }), tables);
   } else {
     parts.push(h('p', { class: 'note', id: 'no-avalanche', text: 'This scene has no flume, so there are no run-out pictures; the summary above is the whole result.' }));
   }
