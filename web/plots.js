@@ -260,8 +260,9 @@ export function depositMap(av, { width = 760 } = {}) {
   lg.append(el('line', { class: 'footprint', x1: left, x2: left + 22, y1: ly - 4, y2: ly - 4 }));
   lg.append(el('text', { x: left + 28, y: ly }, `footprint (≥ ${level !== null ? (level * k).toFixed(1) : '?'} ${unit})`));
   if ((av.obstacles_plan_m ?? []).length) {
-    lg.append(el('rect', { class: 'obstacle', x: left + 200, y: ly - 10, width: 12, height: 10 }));
-    lg.append(el('text', { x: left + 218, y: ly }, 'obstacle'));
+    const lx = left + Math.min(200, w * 0.6);
+    lg.append(el('rect', { class: 'obstacle', x: lx, y: ly - 10, width: 12, height: 10 }));
+    lg.append(el('text', { x: lx + 18, y: ly }, 'obstacle'));
   }
   svg.append(lg);
 
@@ -339,8 +340,9 @@ export function sideView(av, { width = 760 } = {}) {
   const ly = top + h + 58;
   lg.append(el('rect', { class: 'deposit-fill', x: left, y: ly - 10, width: 16, height: 10 }));
   lg.append(el('text', { x: left + 22, y: ly }, `deposit${exag > 1 ? ` (thickness ×${exag})` : ''}`));
-  lg.append(el('line', { class: 'ground-line', x1: left + 190, x2: left + 212, y1: ly - 4, y2: ly - 4 }));
-  lg.append(el('text', { x: left + 218, y: ly }, 'flume surface'));
+  const lx = left + Math.min(190, w * 0.55);
+  lg.append(el('line', { class: 'ground-line', x1: lx, x2: lx + 22, y1: ly - 4, y2: ly - 4 }));
+  lg.append(el('text', { x: lx + 28, y: ly }, 'flume surface'));
   svg.append(lg);
   return svg;
 }
