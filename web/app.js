@@ -108,9 +108,7 @@ function buildCases(presets) {
     const c = cases.get(base);
     if (p.id.endsWith('-preview')) c.preview = p.id; else c.paper = p.id;
     const main = byId.get(base) ?? p;
-    c.label = KATO_LABELS[base] ?? (main.title && main.title !== base ? `${main.title}` : base).replace(/\s*\((preview|paper)[^)]*\)\s*$/i, '');
-    if (!KATO_LABELS[base] && main.title && main.title !== base) c.label = `${base} — ${main.title}`;
-    c.endTime = { preview: byId.get(base + '-preview')?.end_time_s, paper: byId.get(base)?.end_time_s };
+    c.label = KATO_LABELS[base] ?? (main.title && main.title !== base ? `${base} — ${main.title}` : base);
     c.description = main.description || '';
     c.group = kato ? 'Kato et al. flume experiments' : 'Other scenes';
   }
