@@ -95,6 +95,8 @@ int cmd_serve(const std::vector<std::string>& args) {
     return 1;
   }
 
+  // A client that hangs up mid-download must not kill the process.
+  signal(SIGPIPE, SIG_IGN);
   // Signals go to this thread only (sigwait below); every thread started from here inherits the mask.
   sigset_t set;
   sigemptyset(&set);

@@ -52,6 +52,9 @@ target_compile_definitions(test_service PRIVATE SNOWSPH_SCENES="${PROJECT_SOURCE
                                                 SNOWSPH_EXE="$<TARGET_FILE:snowsph>")
 add_dependencies(test_service snowsph)
 gtest_discover_tests(test_service DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+# `snowsph serve` with a bad option exits 2 and names the option.
+add_test(NAME cli.serve_bad_option_exits_2
+         COMMAND sh -c "$<TARGET_FILE:snowsph> serve --port 70000 2>err.txt; rc=$?; test $rc -eq 2 && grep -q -- '--port must be' err.txt")
 
 # The web page in a real browser (tests/browser/browser.cmake).
 include(${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.cmake)
