@@ -692,7 +692,7 @@ async function renderResults() {
   if (!r.ok) {
     if (r.status !== 409) state.renderedKey = '';   // not a final answer (e.g. not ready yet): ask again next poll
     body.replaceChildren(h('div', { class: 'error-box' }, [h('p', { class: 'problem-title', text: `${jobName(j)} · ${shortId(id)}: ${j.status}` }),
-      h('p', { text: r.body?.detail ?? r.body?.title ?? `HTTP ${r.status}` })]));
+      h('p', { text: r.body?.detail ?? r.body?.title ?? `HTTP ${r.status}` }), h('p', { class: 'job-meta', text: progressText(j) })]));
     return;
   }
   const res = r.body;
