@@ -150,6 +150,7 @@ void WorkerPool::run_job(store::JobStore& st, const store::JobRecord& job) {
     opt.out_dir = dir;
     opt.threads = opt_.threads_per_job;
     opt.write_frames = true;
+    opt.scene_json = load.normalised.dump();  // as `snowsph run` does: provenance in snapshots.h5
     opt.progress_interval = 0.5;
     opt.cancel = &entry->cancel;
     opt.on_progress = [&](const Progress& p) {

@@ -98,9 +98,12 @@ TEST(ServiceFlow, SubmitPollResultsAndDownloadEveryArtifact) {
   EXPECT_GT(vtp, 0);
 
 #ifdef SNOWSPH_HAVE_SNAPSHOTS
+  // run_scene writes snapshots.h5 beside the VTK frames: it opens with the HDF5 library and holds every frame.
+  EXPECT_TRUE(listed.count("snapshots.h5"));
   if (listed.count("snapshots.h5")) {
     const fs::path h5 = svc.dir / "jobs" / id / "snapshots.h5";
     EXPECT_EQ(count_snapshot_frames(h5), static_cast<std::size_t>(vtp));
+    EXPECT_FALSE(read_snapshot_positions(h5, 0).empty());
   }
 #endif
 
