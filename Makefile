@@ -35,7 +35,8 @@ test: browser-deps build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
 # The job service and its page (docs/api.md); Ctrl-C stops it and keeps the queue in $(DATA)/.
-run: build
+run: configure
+	@cmake --build $(BUILD) -j$(JOBS) --target snowsph
 	@echo "snowsph: open http://$(HOST):$(PORT)/ (API: http://$(HOST):$(PORT)/api); Ctrl-C stops the service"
 	@$(BUILD)/service/snowsph serve --host $(HOST) --port $(PORT) --data $(DATA)
 
