@@ -26,6 +26,7 @@ try { ({ chromium } = await import('playwright-core')); } catch {
 }
 if (!fs.existsSync(CHROMIUM)) { console.log(`SKIP: ${CHROMIUM} not found (apt-get install chromium)`); process.exit(77); }
 fs.mkdirSync(SHOTS, { recursive: true });
+fs.rmSync(path.join(SHOTS, 'failure.png'), { force: true });   // only a failing run leaves one
 
 const sleep = (ms) => new Promise((ok) => setTimeout(ok, ms));
 
