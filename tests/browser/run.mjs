@@ -5,6 +5,8 @@
 //   node tests/browser/run.mjs --snowsph build/service/snowsph --web web --scenes scenes --shots build/screenshots
 //   node tests/browser/run.mjs --url http://127.0.0.1:8080 --shots /tmp/shots   (an already running service)
 //
+// Options: --scenes DIR (presets), --case NAME (default kato-a, else dambreak-2d when there are no Kato presets),
+// --end-time S (the short run, default 0.05), --keep-data (keep the temp data dir), --chromium PATH.
 // Exit 0 pass, 1 fail, 77 skipped (no chromium or no playwright-core: run `make test`, which installs both).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
