@@ -10,6 +10,8 @@
 
 #include "cli.hpp"
 #include "snowsph/geometry.hpp"
+#include "snowsph/run.hpp"
+#include "snowsph/scene_json.hpp"
 #include "snowsph/simulation.hpp"
 
 namespace snowsph::cli {
@@ -47,19 +49,61 @@ Case dambreak(std::size_t fluid_target, double h_factor) {
   return c;
 }
 
+// `--scene FILE --end T`: the scene's run from t = 0 to T (no outputs), with and without skipping the
+// boundary particles no fluid reaches; wall time, steps and rates, medians of the repeats.
+int bench_scene(const std::string& file, double end, int threads, int repeats) {
+  const SceneLoad load = load_scene_file(file);
+  if (!load.ok()) {
+    std::fprintf(stderr, "%s: %s", file.c_str(), format_violations(load.violations).c_str());
+    return 2;
+  }
+  std::printf("snowsph bench: %s from 0 to %.3g s, %d thread(s), median of %d run(s)\n", file.c_str(), end, threads, repeats);
+  std::printf("machine: %s, %u hardware threads\n", cpu_model().c_str(), std::thread::hardware_concurrency());
+  std::printf("%6s %8s %9s %8s %12s %10s %10s %14s %14s\n", "skip", "fluid", "boundary", "steps", "active_mean",
+              "active_max", "wall_s", "p-steps/s", "fluid-p-st/s");
+  for (bool skip : {true, false}) {
+    Scene s = *load.scene;
+    s.run.end_time = end;
+    s.solver.skip_unreached_boundary = skip;
+    std::vector<double> wall;
+    RunResult r;
+    for (int k = 0; k < repeats; ++k) {
+      RunOptions opt;
+      opt.threads = threads;
+      r = run_scene(s, opt);
+      wall.push_back(r.wall_seconds);
+    }
+    const double w = median(wall), n = static_cast<double>(r.fluid_particles + r.boundary_particles);
+    const double act = r.avalanche ? r.avalanche->active_boundary_mean : 0;
+    const double act_max = r.avalanche ? static_cast<double>(r.avalanche->active_boundary_max) : 0;
+    std::printf("%6s %8zu %9zu %8lld %12.0f %10.0f %10.1f %14.3g %14.3g\n", skip ? "on" : "off", r.fluid_particles,
+                r.boundary_particles, static_cast<long long>(r.steps), act, act_max, w, n * r.steps / w,
+                static_cast<double>(r.fluid_particles) * r.steps / w);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& args) {
   std::size_t target = 100000;
   int repeats = 5, nsteps = 5;
   double h_factor = 1.3;
+  std::string scene;
+  double end = 0.5;
+  int threads = 2;
+  bool repeats_given = false;
   for (std::size_t k = 0; k < args.size(); ++k) {
-    if (args[k] == "--particles" && k + 1 < args.size()) target = int_option("--particles", args[++k], 100, 20000000);
-    else if (args[k] == "--repeats" && k + 1 < args.size()) repeats = int_option("--repeats", args[++k], 1, 1000);
+    if (args[k] == "--scene" && k + 1 < args.size()) scene = args[++k];
+    else if (args[k] == "--end" && k + 1 < args.size()) end = std::stod(args[++k]);
+    else if (args[k] == "--threads" && k + 1 < args.size()) threads = int_option("--threads", args[++k], 1, 1024);
+    else if (args[k] == "--particles" && k + 1 < args.size()) target = int_option("--particles", args[++k], 100, 20000000);
+    else if (args[k] == "--repeats" && k + 1 < args.size()) { repeats = int_option("--repeats", args[++k], 1, 1000); repeats_given = true; }
     else if (args[k] == "--steps" && k + 1 < args.size()) nsteps = int_option("--steps", args[++k], 1, 100000);
     else if (args[k] == "--h-factor" && k + 1 < args.size()) h_factor = std::stod(args[++k]);
     else throw UsageError("unexpected argument '" + args[k] + "'");
   }
+  if (!scene.empty()) return bench_scene(scene, end, threads, repeats_given ? repeats : 1);
   const Case c = dambreak(target, h_factor);
   const Particles initial = build_particles(c.cfg, c.geo);
   std::printf("snowsph bench: 3-D dam break (CaseDambreak tank, no obstacle), dx = %.5f m, h = %.3f dx\n",

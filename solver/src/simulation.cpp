@@ -323,7 +323,14 @@ void Simulation::evaluate(bool viscosity_needed) {
 
 bool Simulation::step() {
   if (diag_) return false;
-  update_neighbors(true);
+  // Lost fluid (the loss rule) leaves at the next renumbering; make that now, so a particle that fell off
+  // never travels on to the domain's edge.
+  bool lost = false;
+  if (cfg_.loss.enabled)
+    for (const std::uint32_t i : fluid_idx_)
+      if (cfg_.loss.lost(P_.x[i])) { lost = true; break; }
+  if (lost) last_reorder_step_ = -1'000'000;
+  update_neighbors(true, lost);
   const std::size_t n = P_.size();
   evaluate(cfg_.material.treatment != ViscosityTreatment::Implicit);
 

@@ -1,0 +1,277 @@
+// The Kato et al. (2012) flume scenes (issue 4): geometry, obstacles, boundary skipping, metrics, outputs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "scene_fixture.hpp"
+#include "snowsph/flume.hpp"
+#include "snowsph/geometry.hpp"
+#include "snowsph/snapshot_writer.hpp"
+#include "snowsph/summary_json.hpp"
+
+namespace snowsph {
+namespace {
+
+using nlohmann::json;
+using test::load_scene;
+
+TEST(KatoFlume, ProfileIsContinuousAndProjectionInvertsIt) {
+  const FlumeProfile p(45, 3.6, 1.8, 0.2);
+  const double d = 0.2 * std::tan(std::numbers::pi / 8);
+  EXPECT_NEAR(p.length(), 3.6 + 1.8 - 2 * d + 0.2 * std::numbers::pi / 4, 1e-12);
+  EXPECT_NEAR(p.corner_x(), 3.6 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(p.top_z(), 3.6 / std::sqrt(2.0), 1e-12);
+  // Continuous position and normal across both fillet tangent points.
+  for (double s : {p.s_fillet_start(), p.s_fillet_end()}) {
+    EXPECT_LT(norm(p.point(s - 1e-9) - p.point(s + 1e-9)), 1e-8);
+    EXPECT_LT(norm(p.normal(s - 1e-9) - p.normal(s + 1e-9)), 1e-7);
+  }
+  for (double s = 0.05; s < p.length(); s += 0.137) {
+    const Vec3 n = p.normal(s);
+    EXPECT_NEAR(norm(n), 1.0, 1e-12);
+    const Vec3 q = p.point(s);
+    EXPECT_NEAR(p.surface_z(q.x), q.z, 1e-9) << "s = " << s;
+    for (double h : {0.0, 0.01, 0.05}) {
+      const Vec3 a = q + h * n;
+      const auto pr = p.project(a.x, a.z);
+      EXPECT_NEAR(pr.s, s, 1e-9) << "s = " << s << ", h = " << h;
+      EXPECT_NEAR(pr.height, h, 1e-9);
+    }
+  }
+  // Arc length of the fillet: the path is parametrised by distance.
+  const double s0 = p.s_fillet_start(), s1 = p.s_fillet_end();
+  double len = 0;
+  for (int k = 0; k < 1000; ++k) len += norm(p.point(s0 + (s1 - s0) * (k + 1) / 1000) - p.point(s0 + (s1 - s0) * k / 1000));
+  EXPECT_NEAR(len, s1 - s0, 1e-6);
+}
+
+TEST(KatoFlume, PaperResolutionMakesThePapersParticleCount) {
+  const Scene s = load_scene("kato-a.json");
+  ASSERT_TRUE(s.flume);
+  const auto n = count_particles(s.solver, s.geometry);
+  EXPECT_EQ(n.fluid, 29791u);  // 31^3
+  EXPECT_GT(n.boundary, 150000u);
+  EXPECT_DOUBLE_EQ(s.solver.rho0, 320);
+  EXPECT_DOUBLE_EQ(s.solver.material.bingham.tan_phi, 0.87);
+  EXPECT_DOUBLE_EQ(s.solver.material.bingham.m, 1000);
+  EXPECT_NEAR(s.solver.c0(), 10 * std::sqrt(2 * 9.81 * 0.3), 1e-9);
+  EXPECT_DOUBLE_EQ(s.solver.art_visc.alpha, 0.01);
+}
+
+TEST(KatoFlume, ObstaclesMakeObstacleParticlesOnlyWhenAsked) {
+  for (const char* name : {"kato-a-preview.json", "kato-b-preview.json", "kato-c-preview.json", "kato-d-preview.json"}) {
+    const Scene s = load_scene(name);
+    const Particles P = build_particles(s.solver, s.geometry);
+    const std::size_t obstacle = P.count(Kind::Obstacle);
+    if (std::string(name) == "kato-a-preview.json") {
+      EXPECT_EQ(obstacle, 0u) << name;
+    } else {
+      EXPECT_GT(obstacle, 50u) << name;
+    }
+    // Nothing of the obstacle lies upslope of its face, nothing of the snow starts downslope of it.
+    const auto x_obst = s.flume->obstacle_x();
+    for (std::size_t i = 0; i < P.size(); ++i) {
+      if (P.kind[i] == Kind::Obstacle) { EXPECT_GE(P.x[i].x, *x_obst - 1e-9) << name; }
+      if (P.kind[i] == Kind::Fluid && x_obst) { EXPECT_LT(P.x[i].x, *x_obst) << name; }
+    }
+  }
+}
+
+TEST(KatoFlume, CheckWarnsWhenAGapIsNotResolved) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-b-preview.json");
+  const SceneLoad b = parse_scene(json::parse(f));
+  ASSERT_TRUE(b.ok());
+  ASSERT_EQ(b.warnings.size(), 1u);
+  EXPECT_NE(b.warnings[0].find("not resolved"), std::string::npos);
+  std::ifstream fa(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  EXPECT_TRUE(parse_scene(json::parse(fa)).warnings.empty());
+}
+
+TEST(KatoFlume, BadFlumeFieldsAreNamed) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  json doc = json::parse(f);
+  doc["flume"]["slope_angle_deg"] = 95;
+  doc["flume"]["obstacle"]["stake_rows"] = 2;  // not a stakes obstacle
+  doc["domain"] = {{"min", {0, 0, 0}}, {"max", {1, 1, 1}}};
+  const SceneLoad l = parse_scene(doc);
+  ASSERT_FALSE(l.ok());
+  std::set<std::string> ptrs;
+  for (const auto& v : l.violations) ptrs.insert(v.pointer);
+  EXPECT_TRUE(ptrs.count("/flume/slope_angle_deg"));
+  EXPECT_TRUE(ptrs.count("/flume/obstacle/stake_rows"));
+  EXPECT_TRUE(ptrs.count("/domain"));
+}
+
+// The snow lands on the slope at once (release 2 cm above it) and flows for 0.2 s, the same with and without
+// skipping unreached boundary particles. dx = 0.04 m and a shorter, narrower flume keep it quick (snow at
+// rest on the slope is the implicit solve's dearest case).
+TEST(KatoFlume, BoundarySkippingDoesNotChangeResults) {
+  const json patch = {{"end_time", 0.2}, {"resolution", {{"dx", 0.04}}}, {"output", {{"frame_interval", 0}}},
+                      {"flume", {{"slope_length", 1.2}, {"runout_length", 0.6}, {"width", 0.6},
+                                 {"release", {{"height", 0.02}}}}}};
+  Scene with = load_scene("kato-a-preview.json", patch);
+  json p2 = patch;
+  p2["boundary"] = {{"skip_unreached", false}};
+  Scene without = load_scene("kato-a-preview.json", p2);
+  ASSERT_TRUE(with.solver.skip_unreached_boundary);
+  ASSERT_FALSE(without.solver.skip_unreached_boundary);
+  Simulation a(with.solver, build_particles(with.solver, with.geometry), 2);
+  Simulation b(without.solver, build_particles(without.solver, without.geometry), 2);
+  while (a.time() < 0.2) {
+    ASSERT_TRUE(a.step());
+    ASSERT_TRUE(b.step());
+  }
+  ASSERT_EQ(a.steps(), b.steps());
+  ASSERT_EQ(a.particles().size(), b.particles().size());
+  double dmax = 0;
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    ASSERT_EQ(a.particles().id[i], b.particles().id[i]);
+    dmax = std::max(dmax, norm(a.particles().x[i] - b.particles().x[i]));
+  }
+  std::printf("boundary skipping: max position difference %.3g m after %.3f s; active boundary mean %.0f of %zu\n",
+              dmax, a.time(), static_cast<double>(a.active_boundary_sum()) / a.steps(),
+              a.particles().size() - a.fluid_count());
+  EXPECT_LE(dmax, 1e-9);
+  EXPECT_GT(a.active_boundary_max(), 0u);  // the snow did reach the flume
+  const double boundary = static_cast<double>(a.particles().size() - a.fluid_count());
+  EXPECT_LT(static_cast<double>(a.active_boundary_sum()) / a.steps(), 0.5 * boundary);  // most was skipped
+  EXPECT_EQ(b.active_boundary_max(), b.particles().size() - b.fluid_count());
+}
+
+double column(const NamedValues& row, const std::string& name) {
+  for (const auto& [k, v] : row)
+    if (k == name) return v;
+  throw std::runtime_error("no column " + name);
+}
+
+// Kato A from release to the scene's end time (4 s), every output written. At dx = 0.03 m rather than the
+// preview's 0.02 m: the preview takes about ten minutes on this machine, too long for the suite
+// (docs/kato.md has the preview and its figures).
+TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
+  const json patch = {{"resolution", {{"dx", 0.03}}}, {"output", {{"frame_interval", 1.0}}},
+                      {"flume", {{"metrics", {{"deposit_cell", 0.06}}}}}};
+  const Scene s = load_scene("kato-a-preview.json", patch);
+  const auto dir = std::filesystem::temp_directory_path() / "snowsph_test_kato_a";
+  std::filesystem::remove_all(dir);
+  RunOptions opt;
+  opt.out_dir = dir;
+  opt.threads = 2;
+  opt.scene_json = patch.dump();
+  const RunResult r = run_scene(s, opt);
+  ASSERT_EQ(r.status, RunStatus::Completed) << (r.diagnostic ? r.diagnostic->message() : "");
+  ASSERT_TRUE(r.avalanche);
+  const AvalancheResult& a = *r.avalanche;
+  const json sum = run_summary(s, r, 2);
+  // No NaN or infinity anywhere in the summary (nlohmann would write them as null).
+  std::function<void(const json&, const std::string&)> finite = [&](const json& j, const std::string& where) {
+    if (j.is_number_float()) { EXPECT_TRUE(std::isfinite(j.get<double>())) << where; }
+    if (j.is_object()) for (const auto& [k, v] : j.items()) finite(v, where + "/" + k);
+    if (j.is_array()) for (const auto& v : j) finite(v, where);
+  };
+  finite(sum, "");
+  const double dx = s.solver.dx;
+
+  // Mass: every particle is on the flume or counted lost, and their masses add up to the release.
+  EXPECT_EQ(r.fluid_particles, s.flume->release_nodes ? 11u * 11u * 11u : 10u * 10u * 10u);
+  EXPECT_NEAR(a.on_flume_kg + a.lost_kg, a.total_kg, 1e-12 * a.total_kg);
+  EXPECT_NEAR(a.total_kg, r.initial_mass, 1e-12 * a.total_kg);
+  EXPECT_LT(a.lost_kg, 0.5 * a.total_kg);
+
+  // The front advances monotonically (within half a spacing) while nothing has left the flume, and it
+  // reaches the run-out.
+  double last = -1e9;
+  for (const auto& row : r.series) {
+    if (column(row, "lost_kg") > 0) break;
+    const double f = column(row, "front_s_m");
+    EXPECT_GE(f, last - 0.5 * dx) << "t = " << column(row, "t_s");
+    last = std::max(last, f);
+  }
+  EXPECT_GT(a.runout_m, s.flume->profile.foot_s());
+  EXPECT_GT(a.max_front_speed_m_s, 1.0);
+  // The deposit lies on the run-out and the lower slope (within 1.5 m of the foot), inside the flume.
+  ASSERT_TRUE(a.bounds_m);
+  const FlumeProfile& prof = s.flume->profile;
+  EXPECT_GT((*a.bounds_m)[0], prof.point(prof.foot_s() - 1.5).x);
+  EXPECT_LE((*a.bounds_m)[2], prof.end_x() + 1e-9);
+  EXPECT_GT(a.area_m2, 0.05);
+  EXPECT_GT(a.volume_m3, 0.5 * 0.027);
+  EXPECT_GT(a.max_at_m[0], prof.point(prof.foot_s() - 1.5).x);
+  std::printf("Kato A, dx = %.2f m, %.1f s: runout %.3f m (%.3f m past the corner), max front speed %.2f m/s, "
+              "stop %s, deposit area %.3f m^2, volume %.4f m^3, lost %.1f %%, %lld steps in %.0f s wall\n",
+              dx, r.sim_time, a.runout_m, a.runout_from_foot_m, a.max_front_speed_m_s,
+              a.stop_time_s ? std::to_string(*a.stop_time_s).c_str() : "none", a.area_m2, a.volume_m3,
+              100 * a.lost_kg / a.total_kg, static_cast<long long>(r.steps), r.wall_seconds);
+
+  // deposit.asc: header and one value per cell.
+  {
+    std::ifstream f(dir / "deposit.asc");
+    std::string key;
+    double v;
+    int ncols = 0, nrows = 0;
+    for (int k = 0; k < 6; ++k) {
+      f >> key >> v;
+      if (key == "ncols") ncols = static_cast<int>(v);
+      if (key == "nrows") nrows = static_cast<int>(v);
+    }
+    EXPECT_EQ(ncols, a.deposit.nx);
+    EXPECT_EQ(nrows, a.deposit.ny);
+    std::size_t n = 0;
+    while (f >> v) ++n;
+    EXPECT_EQ(n, static_cast<std::size_t>(ncols) * nrows);
+    EXPECT_TRUE(std::filesystem::exists(dir / "peak_velocity.asc"));
+  }
+  // deposit.geojson: a FeatureCollection with a MultiPolygon of closed rings (RFC 7946).
+  {
+    std::ifstream f(dir / "deposit.geojson");
+    const json g = json::parse(f);
+    EXPECT_EQ(g["type"], "FeatureCollection");
+    const json& geom = g["features"][0]["geometry"];
+    ASSERT_EQ(geom["type"], "MultiPolygon");
+    ASSERT_FALSE(geom["coordinates"].empty());
+    for (const auto& poly : geom["coordinates"])
+      for (const auto& ring : poly) {
+        ASSERT_GE(ring.size(), 4u);
+        EXPECT_EQ(ring.front(), ring.back());
+      }
+    EXPECT_NEAR(g["features"][0]["properties"]["area_m2"].get<double>(), a.area_m2, 1e-9);
+  }
+  // snapshots.h5 holds every frame the .pvd lists; front.csv one row per sample.
+  EXPECT_EQ(count_snapshot_frames(dir / "snapshots.h5"), r.frames.size());
+  {
+    std::ifstream f(dir / "front.csv");
+    std::size_t lines = 0;
+    for (std::string l; std::getline(f, l);) ++lines;
+    EXPECT_EQ(lines, a.t_s.size() + 1);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// A scene with an obstacle measures the snow upslope of it; case A has no such metric.
+TEST(KatoFlume, ObstacleCaseMeasuresSnowUpslopeOfIt) {
+  const json patch = {{"end_time", 0.02}, {"resolution", {{"dx", 0.03}}}, {"output", {{"frame_interval", 0}}}};
+  for (const char* name : {"kato-a-preview.json", "kato-d-preview.json"}) {
+    const Scene s = load_scene(name, patch);
+    RunOptions opt;
+    opt.threads = 2;
+    const RunResult r = run_scene(s, opt);
+    ASSERT_EQ(r.status, RunStatus::Completed);
+    ASSERT_TRUE(r.avalanche);
+    if (std::string(name) == "kato-a-preview.json") {
+      EXPECT_FALSE(r.avalanche->upslope_of_obstacle_fraction);
+      EXPECT_FALSE(r.avalanche->obstacle_s_m);
+    } else {
+      ASSERT_TRUE(r.avalanche->upslope_of_obstacle_fraction);
+      EXPECT_GT(*r.avalanche->upslope_of_obstacle_fraction, 0.99);  // all of it, at the start
+      EXPECT_GT(*r.avalanche->obstacle_s_m, s.flume->profile.foot_s());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace snowsph
