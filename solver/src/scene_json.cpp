@@ -169,8 +169,11 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   SolverConfig& c = s.solver;
   const std::string b = "/flume";
   if (c.dim != 3) r.fail(b, r.at(b), "the flume is 3-D only (dimension must be 3)");
-  for (const char* k : {"/fluid_blocks", "/walls", "/domain"})
-    if (r.present(k)) r.fail(k, r.at(k), "not used with a flume (the flume makes the snow block, walls and domain)");
+  for (const char* k : {"/fluid_blocks", "/walls", "/domain"}) {
+    const json* v = r.at(k);
+    if (v && !(v->is_array() && v->empty()))  // [] is the normalised default
+      r.fail(k, v, "not used with a flume (the flume makes the snow block, walls and domain)");
+  }
   Flume f;
   f.slope_angle_deg = r.number(b + "/slope_angle_deg", 45);
   f.slope_length = r.number(b + "/slope_length", 3.6);
@@ -186,17 +189,23 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   Obstacle& o = f.obstacle;
   const json type = r.get(b + "/obstacle/type");
   o.type = type == "stakes" ? ObstacleType::Stakes : type == "notched_wall" ? ObstacleType::NotchedWall : ObstacleType::None;
-  o.position = r.number(b + "/obstacle/position", 0.15);
-  o.lateral_extent = r.number(b + "/obstacle/lateral_extent", 0.6);
-  o.stake_diameter = r.number(b + "/obstacle/stake_diameter", 0.03);
-  o.stake_height = r.number(b + "/obstacle/stake_height", 0.15);
-  o.stake_rows = static_cast<int>(r.number(b + "/obstacle/stake_rows", 3));
-  o.row_spacing = r.number(b + "/obstacle/row_spacing", 0.06);
-  o.clear_spacing = r.number(b + "/obstacle/clear_spacing", 0.02);
-  o.wall_height = r.number(b + "/obstacle/wall_height", 0.15);
-  o.wall_thickness = r.number(b + "/obstacle/wall_thickness", 0.05);
-  o.notch_width = r.number(b + "/obstacle/notch_width", 0.1);
-  o.notch_depth = r.number(b + "/obstacle/notch_depth", 0.1);
+  if (o.type == ObstacleType::Stakes) {
+    o.stake_diameter = r.number(b + "/obstacle/stake_diameter", 0.03);
+    o.stake_height = r.number(b + "/obstacle/stake_height", 0.15);
+    o.stake_rows = static_cast<int>(r.number(b + "/obstacle/stake_rows", 3));
+    o.row_spacing = r.number(b + "/obstacle/row_spacing", 0.06);
+    o.clear_spacing = r.number(b + "/obstacle/clear_spacing", 0.02);
+  }
+  if (o.type == ObstacleType::NotchedWall) {
+    o.wall_height = r.number(b + "/obstacle/wall_height", 0.15);
+    o.wall_thickness = r.number(b + "/obstacle/wall_thickness", 0.05);
+    o.notch_width = r.number(b + "/obstacle/notch_width", 0.1);
+    o.notch_depth = r.number(b + "/obstacle/notch_depth", 0.1);
+  }
+  if (o.type != ObstacleType::None) {
+    o.position = r.number(b + "/obstacle/position", 0.15);
+    o.lateral_extent = r.number(b + "/obstacle/lateral_extent", 0.6);
+  }
   // Each obstacle type's keys belong to it alone.
   for (const char* k : {"stake_diameter", "stake_height", "stake_rows", "row_spacing", "clear_spacing"})
     if (o.type != ObstacleType::Stakes && r.present(b + "/obstacle/" + k))
@@ -326,10 +335,14 @@ SceneLoad parse_scene(const json& doc) {
   c.sound_speed = r.number("/fluid/sound_speed", 0);
   const json model = r.get("/material/model");
   c.material.model = model == "bingham_mohr_coulomb" ? MaterialModel::BinghamMohrCoulomb : MaterialModel::Newtonian;
-  c.material.viscosity = r.number("/material/viscosity", 0);
-  c.material.bingham = {r.number("/material/cohesion", 0), r.number("/material/tan_phi", 0.87),
-                        r.number("/material/plastic_viscosity", 1), r.number("/material/papanastasiou_m", 1000)};
-  c.material.viscosity_cap = r.number("/material/viscosity_cap", 0);
+  // Only the chosen model's keys are read (and so filled in the normalised scene, which must stay valid).
+  if (c.material.model == MaterialModel::Newtonian) {
+    c.material.viscosity = r.number("/material/viscosity", 0);
+  } else {
+    c.material.bingham = {r.number("/material/cohesion", 0), r.number("/material/tan_phi", 0.87),
+                          r.number("/material/plastic_viscosity", 1), r.number("/material/papanastasiou_m", 1000)};
+    c.material.viscosity_cap = r.number("/material/viscosity_cap", 0);
+  }
   c.material.treatment = r.get("/material/viscosity_treatment") == "implicit" ? ViscosityTreatment::Implicit
                                                                               : ViscosityTreatment::Explicit;
   c.material.viscous_operator = r.get("/material/viscous_operator") == "stress_tensor" ? ViscousOperator::StressTensor

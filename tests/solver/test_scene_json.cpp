@@ -2,6 +2,8 @@
 // defaults are filled in; the parameter docs are generated from the same table.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <fstream>
 #include <sstream>
 
@@ -78,14 +80,23 @@ TEST(SceneJson, MalformedJson) {
   EXPECT_NE(l.violations[0].message.find("malformed JSON"), std::string::npos);
 }
 
-TEST(SceneJson, ShippedScenesAreValid) {
-  for (const char* f : {"still-water-2d.json", "still-water-3d.json", "dambreak-2d.json", "dambreak-3d.json"}) {
-    const auto l = load_scene_file(std::string(SNOWSPH_SCENES) + "/" + f);
+// Every shipped scene is valid, and so is its normalised form (every default filled in), which reads back
+// to itself: the service stores and re-runs normalised scenes.
+TEST(SceneJson, ShippedScenesAndTheirNormalisedFormsAreValid) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(SNOWSPH_SCENES)) {
+    if (e.path().extension() != ".json") continue;
+    ++n;
+    const std::string f = e.path().filename().string();
+    const auto l = load_scene_file(e.path());
     EXPECT_TRUE(l.ok()) << f << ":\n" << format_violations(l.violations);
-    if (l.ok()) {
-      EXPECT_NE(describe_scene(*l.scene).find("fluid and"), std::string::npos);
-    }
+    if (!l.ok()) continue;
+    EXPECT_NE(describe_scene(*l.scene).find("fluid and"), std::string::npos);
+    const auto again = parse_scene(l.normalised);
+    EXPECT_TRUE(again.ok()) << f << " normalised:\n" << format_violations(again.violations);
+    EXPECT_EQ(again.normalised, l.normalised) << f;
   }
+  EXPECT_GE(n, 17);
 }
 
 TEST(SceneJson, DocsAreGeneratedFromTheParameterTable) {
