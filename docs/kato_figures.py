@@ -93,17 +93,40 @@ def deposit_svg(label, r, path):
     open(path, "w").write("\n".join(out) + "\n")
 
 
+def table(runs_full):
+    """Markdown table of the run-out figures, one row per run."""
+    rows = ["| run | dx (m) | steps | wall (s) | run-out s (m) | past corner (m) | max front speed (m/s) | stop time (s) "
+            "| deposit area (m²) | volume (m³) | max thickness (m) at (x, y) | lateral spread (m) | upslope of obstacle "
+            "| lost over the edge | boundary made / active mean |",
+            "|" + "---|" * 15]
+    for label, s in runs_full:
+        a = s["avalanche"]
+        d = a["deposit"]
+        up = a["mass"]["upslope_of_obstacle_fraction"]
+        stop = a["stop_time_s"]
+        rows.append(
+            f"| {label} | {s['solver']['dx_m']} | {s['steps']} | {s['wall_seconds']:.0f} | {a['runout_m']:.2f} | "
+            f"{a['runout_from_foot_m']:.2f} | {a['max_front_speed_m_s']:.2f} | {'never (still moving)' if stop is None else f'{stop:.2f}'} | "
+            f"{d['area_m2']:.3f} | {d['volume_m3']:.4f} | {d['max_thickness_m']:.3f} at ({d['max_at_m'][0]:.2f}, {d['max_at_m'][1]:.2f}) | "
+            f"{d['lateral_spread_m']:.2f} | {'–' if up is None else f'{100*up:.1f} %'} | {100*a['mass']['lost_fraction']:.1f} % | "
+            f"{a['boundary']['made']} / {a['boundary']['active_mean']:.0f} |")
+    return "\n".join(rows)
+
+
 def main():
     out_dir = sys.argv[1]
     runs = []
+    full = []
     for arg in sys.argv[2:]:
         label, folder = arg.split("=", 1)
         s = json.load(open(os.path.join(folder, "summary.json")))
         runs.append((label, s["avalanche"]))
+        full.append((label, s))
     os.makedirs(out_dir, exist_ok=True)
     front_svg(runs, os.path.join(out_dir, "kato-front.svg"))
     for label, r in runs:
         deposit_svg(label, r, os.path.join(out_dir, f"kato-deposit-{label.split()[0].lower()}.svg"))
+    print(table(full))
 
 
 if __name__ == "__main__":

@@ -21,7 +21,9 @@ target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 target_link_libraries(test_solver PRIVATE PkgConfig::SNOWSPH_HDF5)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                                SNOWSPH_SCENES="${PROJECT_SOURCE_DIR}/scenes")
-gtest_discover_tests(test_solver DISCOVERY_TIMEOUT 60)
+# ctest runs two tests at once on two cores, so OpenMP threads must not spin at barriers while the other
+# test holds the core (on the loaded machine a small 2-thread run took over twice the CPU time of 1 thread).
+gtest_discover_tests(test_solver DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # Store tests (SQLite only; no solver, no HTTP).
 add_executable(test_store store/test_store.cpp store/test_store_support.cpp)

@@ -66,24 +66,9 @@ void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const s
                                         std::vector<std::uint8_t>& mark) const {
   const std::size_t n = points.size();
   cell_flag_.assign(cell_start_.size() - 1, 0);
-  const int dz = dim_ == 3 ? 1 : 0;
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!source[i]) continue;
-    const auto c = cell_of(points[i]);
-    for (int oz = -dz; oz <= dz; ++oz)
-      for (int oy = -1; oy <= 1; ++oy)
-        for (int ox = -1; ox <= 1; ++ox) {
-          int cc[3] = {c[0] + ox, c[1] + oy, c[2] + oz};
-          bool skip = false;
-          for (int a = 0; a < 3; ++a) {
-            if (cc[a] >= 0 && cc[a] < n_[a]) continue;
-            if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
-            else skip = true;
-          }
-          if (!skip) cell_flag_[linear(cc[0], cc[1], cc[2])] = 1;
-        }
-  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (source[i]) for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) { cell_flag_[cell] = 1; });
   mark.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = cell_of(points[i]);
@@ -103,7 +88,6 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   auto& buf = buf_;
   if (static_cast<int>(buf.size()) < nt) buf.resize(nt);
   for (auto& b : buf) b.clear();  // the runtime may grant fewer threads than asked
-  const int dz = dim_ == 3 ? 1 : 0;
 #pragma omp parallel num_threads(nt)
   {
     const int t = omp_get_thread_num();
@@ -114,26 +98,14 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
       const std::size_t start = mine.size();
       const bool i_passive = passive && (*passive)[i];
       if ((!wanted || (*wanted)[i]) && !i_passive) {
-        const auto c = cell_of(points[i]);
-        for (int oz = -dz; oz <= dz; ++oz)
-          for (int oy = -1; oy <= 1; ++oy)
-            for (int ox = -1; ox <= 1; ++ox) {
-              int cc[3] = {c[0] + ox, c[1] + oy, c[2] + oz};
-              bool skip = false;
-              for (int a = 0; a < 3; ++a) {
-                if (cc[a] >= 0 && cc[a] < n_[a]) continue;
-                if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
-                else skip = true;
-              }
-              if (skip) continue;
-              const std::size_t cell = linear(cc[0], cc[1], cc[2]);
-              for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-                const std::uint32_t j = sorted_[k];
-                if (j == i) continue;
-                const Vec3 d = displacement(points[i], points[j]);
-                if (dot(d, d) < r2) mine.push_back(j);
-              }
-            }
+        for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) {
+          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+            const std::uint32_t j = sorted_[k];
+            if (j == i) continue;
+            const Vec3 d = displacement(points[i], points[j]);
+            if (dot(d, d) < r2) mine.push_back(j);
+          }
+        });
       }
       out.offset[i + 1] = static_cast<std::uint32_t>(mine.size() - start);
     }

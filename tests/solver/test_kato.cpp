@@ -121,8 +121,8 @@ TEST(KatoFlume, BoundarySkippingDoesNotChangeResults) {
   Scene without = load_scene("kato-a-preview.json", p2);
   ASSERT_TRUE(with.solver.skip_unreached_boundary);
   ASSERT_FALSE(without.solver.skip_unreached_boundary);
-  Simulation a(with.solver, build_particles(with.solver, with.geometry), 2);
-  Simulation b(without.solver, build_particles(without.solver, without.geometry), 2);
+  Simulation a(with.solver, build_particles(with.solver, with.geometry), 1);
+  Simulation b(without.solver, build_particles(without.solver, without.geometry), 1);
   while (a.time() < 0.2) {
     ASSERT_TRUE(a.step());
     ASSERT_TRUE(b.step());
@@ -161,7 +161,7 @@ TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
   std::filesystem::remove_all(dir);
   RunOptions opt;
   opt.out_dir = dir;
-  opt.threads = 2;
+  opt.threads = 1;  // small: a second thread buys little, and ctest runs two tests at once
   opt.scene_json = patch.dump();
   const RunResult r = run_scene(s, opt);
   ASSERT_EQ(r.status, RunStatus::Completed) << (r.diagnostic ? r.diagnostic->message() : "");
@@ -258,7 +258,7 @@ TEST(KatoFlume, ObstacleCaseMeasuresSnowUpslopeOfIt) {
   for (const char* name : {"kato-a-preview.json", "kato-d-preview.json"}) {
     const Scene s = load_scene(name, patch);
     RunOptions opt;
-    opt.threads = 2;
+    opt.threads = 1;
     const RunResult r = run_scene(s, opt);
     ASSERT_EQ(r.status, RunStatus::Completed);
     ASSERT_TRUE(r.avalanche);

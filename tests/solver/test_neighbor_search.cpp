@@ -140,3 +140,45 @@ TEST(NeighborSearch, PassivePairsSkipped) {
 TEST(NeighborSearch, RejectsTooShortPeriodicAxis) {
   EXPECT_THROW(NeighborhoodSearch(0.4, {{0, 0, 0}, {1, 1, 1}}, {true, false, false}, 3), std::invalid_argument);
 }
+
+// Boundary skipping relies on two things: a point that a source can reach (within the radius) is always
+// marked, and binning only the marked points leaves every source's list exactly as with all points binned
+// (the points left out had no source within the radius); passive points left out get empty lists.
+TEST(NeighborSearch, ReachableMarksAndPartialBinningMatchBruteForce) {
+  const Box box{{0, 0, 0}, {1, 0.7, 0.5}};
+  const double r = 0.06;
+  for (int dim : {2, 3}) {
+    const auto p = random_points(dim == 2 ? 1500 : 3000, box, dim, 7);
+    std::vector<std::uint8_t> source(p.size(), 0), passive(p.size(), 0);
+    // Sources in a blob, passive points elsewhere: the flume's situation.
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      source[i] = p[i].x < 0.3 && p[i].y < 0.3;
+      passive[i] = !source[i];
+    }
+    for (std::array<bool, 3> per : {std::array<bool, 3>{false, false, false}, std::array<bool, 3>{true, false, false}}) {
+      NeighborhoodSearch ns(r, box, per, dim);
+      std::vector<std::uint8_t> mark;
+      ns.mark_reachable(p, source, mark);
+      const auto ref = brute_force(p, r, ns);
+      std::size_t marked = 0;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        marked += mark[i];
+        if (source[i]) { EXPECT_TRUE(mark[i]); continue; }
+        const bool near = std::any_of(ref[i].begin(), ref[i].end(), [&](std::uint32_t j) { return source[j] != 0; });
+        if (near) { EXPECT_TRUE(mark[i]) << "point " << i << " is within reach of a source but not marked"; }
+      }
+      EXPECT_LT(marked, p.size());  // something was left out
+      NeighborList all, part;
+      ns.update(p);
+      ns.find_neighbors(p, all, 2, nullptr, &passive);
+      ns.update(p, &mark);
+      ns.find_neighbors(p, part, 2, nullptr, &passive);
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if (!mark[i]) { EXPECT_EQ(part.count(i), 0u); continue; }
+        ASSERT_EQ(part.count(i), all.count(i)) << "point " << i;
+        for (std::size_t k = 0; k < part.count(i); ++k)
+          EXPECT_EQ(part.index[part.offset[i] + k], all.index[all.offset[i] + k]);  // same order, too
+      }
+    }
+  }
+}

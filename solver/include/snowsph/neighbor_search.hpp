@@ -73,6 +73,24 @@ class NeighborhoodSearch {
 
  private:
   std::array<int, 3> cell_of(const Vec3& p) const;
+  // Calls f(linear cell index) for each cell of the 3^dim block around cell c, in a fixed order (z, y, x
+  // offsets), wrapping periodic axes and leaving out cells beyond the others.
+  template <class F>
+  void for_each_cell_around(const std::array<int, 3>& c, F&& f) const {
+    const int dz = dim_ == 3 ? 1 : 0;
+    for (int oz = -dz; oz <= dz; ++oz)
+      for (int oy = -1; oy <= 1; ++oy)
+        for (int ox = -1; ox <= 1; ++ox) {
+          int cc[3] = {c[0] + ox, c[1] + oy, c[2] + oz};
+          bool skip = false;
+          for (int a = 0; a < 3; ++a) {
+            if (cc[a] >= 0 && cc[a] < n_[a]) continue;
+            if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
+            else skip = true;
+          }
+          if (!skip) f(linear(cc[0], cc[1], cc[2]));
+        }
+  }
   std::size_t linear(int cx, int cy, int cz) const {
     return (static_cast<std::size_t>(cz) * n_[1] + cy) * n_[0] + cx;
   }
