@@ -96,13 +96,13 @@ AvalancheResult AvalancheMonitor::finish(const Simulation& sim, double initial_m
   for (std::size_t i = 0; i < P.size(); ++i) {
     if (!P.is_fluid(i)) continue;
     on += P.mass[i];
+    if (obst_x && P.x[i].x < *obst_x) upslope += P.mass[i];  // all snow still simulated, on or above the flume
     if (!on_flume(P.x[i])) continue;
     int ci, cj;
     if (r.deposit.cell_of(P.x[i].x, P.x[i].y, ci, cj)) {
       const double area = cell * cell / prof.cos_slope(r.deposit.centre(ci, cj).first);
       r.deposit.at(ci, cj) += P.mass[i] / P.rho[i] / area;
     }
-    if (obst_x && P.x[i].x < *obst_x) upslope += P.mass[i];
     const auto pr = prof.project(P.x[i].x, P.x[i].z);
     const int b = std::clamp(static_cast<int>(pr.s / bin), 0, nbins - 1);
     r.profile.thickness_m[b] = std::max(r.profile.thickness_m[b], pr.height + 0.5 * dx_);
