@@ -94,7 +94,6 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   ViscousSolveStats st;
   const double scale = std::sqrt(scale2);
   if (!(scale > 0)) return st;  // nothing moves: v* = 0 = v
-  const double target = tol * scale;
 
   // Preconditioned CG, one scalar system per component, warm-started from v itself.
   apply(P, nl, v, q_, threads);
@@ -109,6 +108,13 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     for (int c = 0; c < 3; ++c) { rz[c] += r_[i][c] * z_[i][c]; rr[c] += r_[i][c] * r_[i][c]; }
   }
   auto worst = [&](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
+  // Converged when the residual has fallen to tol of its starting value. Started from the explicit velocities,
+  // the starting residual is the step's viscous impulse itself (dt L v), so the criterion resolves that
+  // impulse to relative accuracy tol however small it is next to the momentum M v (a tolerance relative to
+  // M v let fast-sliding snow skip its basal friction: the impulse per step was below it). The floor at
+  // 1e-14 |M v| stops a solve whose impulse is at rounding level.
+  const double r0 = worst(rr);
+  const double target = std::max(tol * r0, 1e-14 * scale);
   while (worst(rr) > target && st.iterations < max_iter) {
     apply(P, nl, p_, q_, threads);
     double pq[3] = {0, 0, 0};
@@ -142,7 +148,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     for (int c = 0; c < 3; ++c) { rz[c] = rz_new[c]; rr[c] = rr_new[c]; }
     ++st.iterations;
   }
-  st.residual = worst(rr) / scale;
+  st.residual = r0 > 0 ? worst(rr) / r0 : 0.0;
   st.converged = worst(rr) <= target && std::isfinite(st.residual);
   return st;
 }

@@ -58,7 +58,7 @@ const ParamSpec kParams[] = {
   {"/material/viscous_operator", T::String, "", "\"morris\"", 0, 0, false, "morris,stress_tensor", nullptr,
    "morris: Morris et al. (1997) eq 30 with no-slip walls (explicit and implicit); stress_tensor: the paper's eq 25 (explicit only)."},
   {"/material/solver_tolerance", T::Number, "-", "1e-4", 1e-12, 0.1, false, nullptr, nullptr,
-   "implicit: CG residual relative to the step's momentum scale."},
+   "implicit: CG residual relative to the starting one, i.e. the step's viscous impulse dt L v."},
   {"/material/solver_max_iterations", T::Integer, "-", "500", 1, 100000, false, nullptr, nullptr,
    "implicit: a solve needing more iterations stops the run as unstable."},
   {"/material/solver_picard_iterations", T::Integer, "-", "1", 1, 50, false, nullptr, nullptr,

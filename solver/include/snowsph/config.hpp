@@ -47,7 +47,7 @@ struct Material {
   MaterialModel model = MaterialModel::Newtonian;
   ViscosityTreatment treatment = ViscosityTreatment::Explicit;
   ViscousOperator viscous_operator = ViscousOperator::Morris;
-  double solver_tolerance = 1e-4;  // implicit: CG relative residual (of the step's momentum scale)
+  double solver_tolerance = 1e-4;  // implicit: CG residual relative to the starting one (the viscous impulse)
   int solver_max_iterations = 500; // implicit: a solve that needs more stops the run as unstable
   int solver_picard_iterations = 1;  // implicit bingham: most solves per step, mu_eq re-evaluated between them
   double solver_picard_tolerance = 1e-3;  // stop re-solving when the velocities change less than this, relative

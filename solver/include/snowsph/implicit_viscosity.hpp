@@ -22,7 +22,7 @@ namespace snowsph {
 
 struct ViscousSolveStats {
   int iterations = 0;
-  double residual = 0;   // final max over components of |r_c| / scale (see tolerance)
+  double residual = 0;   // final max over components of |r_c| / |r0_c|, r0 the starting residual (see solve)
   bool converged = true;
 };
 
@@ -35,8 +35,9 @@ class ImplicitViscositySolver {
   explicit ImplicitViscositySolver(Preconditioner pc = Preconditioner::Jacobi) : pc_(pc) {}
   void set_preconditioner(Preconditioner pc) { pc_ = pc; }
   // Solves for the fluid velocities in v (in: right-hand side, the velocities after the explicit step; out:
-  // the solution). Converged when every component's residual norm |M v* - M v|_2 is below
-  // tol * sqrt(sum_i (m_i |v_i|)^2), the step's own momentum scale (floored so a fluid at rest needs no work).
+  // the solution). Converged when every component's residual norm has fallen to tol times the largest starting
+  // one; warm-started from v, the starting residual is the step's viscous impulse dt L v, so the impulse is
+  // resolved to relative accuracy tol (floored at 1e-14 |M v|, so a fluid at rest needs no work).
   ViscousSolveStats solve(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                           const CubicSplineKernel& kernel, const std::vector<double>& mu,
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
