@@ -108,11 +108,12 @@ class Reader {
     return (s.min_exclusive ? x > s.min : x >= s.min) && x <= s.max;
   }
   bool check(const std::string& ptr, const ParamSpec& s, const json& v) {
-    const std::string range = range_text(s);
+    std::string range = range_text(s);
+    if (s.unit[0] && std::string(s.unit) != "-") range.append(" ").append(s.unit);  // "[0, 10] Pa", not "[0, 10] -"
     switch (s.type) {
       case ParamType::Number:
         if (!v.is_number()) return fail(ptr, &v, "must be a number"), false;
-        if (!in_range(s, v.get<double>())) return fail(ptr, &v, "out of range " + range + " " + s.unit), false;
+        if (!in_range(s, v.get<double>())) return fail(ptr, &v, "out of range " + range), false;
         return true;
       case ParamType::Integer:
         if (!v.is_number_integer()) return fail(ptr, &v, "must be an integer"), false;
@@ -130,7 +131,7 @@ class Reader {
           return fail(ptr, &v, "must be an array of " + std::to_string(dim_) + " numbers (dimension " + std::to_string(dim_) + ")"), false;
         for (std::size_t a = 0; a < v.size(); ++a)
           if (!v[a].is_number() || !in_range(s, v[a].get<double>()))
-            return fail(ptr + "/" + std::to_string(a), &v[a], "must be a number in " + range + " " + s.unit), false;
+            return fail(ptr + "/" + std::to_string(a), &v[a], "must be a number in " + range), false;
         return true;
       case ParamType::BoolVector:
         if (!v.is_array() || static_cast<int>(v.size()) != dim_)
