@@ -31,7 +31,7 @@ def front_svg(runs, path):
         out.append(f'<line x1="{ml}" x2="{w-mr}" y1="{sy(s):.1f}" y2="{sy(s):.1f}" stroke="#888" stroke-dasharray="4 3"/>'
                    f'<text x="{w-mr+4}" y="{sy(s)+4:.1f}" fill="#555">{name}</text>')
     out.append(f'<line x1="{sx(2.5):.1f}" x2="{sx(2.5):.1f}" y1="{mt}" y2="{h-mb}" stroke="#555" stroke-dasharray="2 2"/>'
-               f'<text x="{sx(2.5)+4:.1f}" y="{mt+12}" fill="#555">experiment stopped (~2.5 s)</text>')
+               f'<text x="{sx(2.5)+4:.1f}" y="{h-mb-8}" fill="#555">experiment stopped (~2.5 s)</text>')
     for k, (label, r) in enumerate(runs):
         pts = " ".join(f"{sx(t):.1f},{sy(s):.1f}" for t, s in zip(r["front"]["t_s"], r["front"]["s_p99_m"]))
         c = COLOURS[k % len(COLOURS)]
