@@ -413,6 +413,10 @@ Api::JobExtras Api::extras_of(const store::JobRecord& j) {
   try {
     const json n = json::parse(j.scenario_normalised);
     if (n.contains("end_time") && n["end_time"].is_number()) x.end_time_s = n["end_time"].get<double>();
+    if (n.contains("name") && n["name"].is_string()) x.scene = n["name"].get<std::string>();
+    json sub = json::parse(j.scenario_submitted);
+    if (sub.is_object() && sub.contains("inputs") && sub["inputs"].is_object()) sub = sub["inputs"];  // OGC execute
+    if (sub.is_object() && sub.contains("preset") && sub["preset"].is_string()) x.preset = sub["preset"].get<std::string>();
   } catch (const std::exception&) {
   }
   if (store::is_finished_status(j.status)) {
@@ -458,6 +462,8 @@ json Api::status_info(const store::JobRecord& j) {
   json info = {{"jobID", j.id},
                {"processID", "avalanche"},
                {"type", "process"},
+               {"scene", x.scene.empty() ? json(nullptr) : json(x.scene)},
+               {"preset", x.preset.empty() ? json(nullptr) : json(x.preset)},
                {"status", j.status},
                {"progress", static_cast<int>(std::floor(std::clamp(j.progress, 0.0, 100.0)))},
                {"message", message_for(j)},

@@ -122,6 +122,7 @@ private:
   store::JobRecord require_job(const std::string& id);
   struct JobExtras {
     double end_time_s = 0;
+    std::string scene, preset;  // the scenario's name, and the preset it was made from ("" if none)
     std::optional<double> particle_steps_per_second;  // known once finished
     bool final = false;
   };

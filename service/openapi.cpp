@@ -205,6 +205,8 @@ json openapi_document() {
       {"/metrics", {{"get", op("metrics", "Prometheus metrics", {{"200", {{"description", "text/plain exposition format"}}}})}}},
   };
   json status_props = {{"jobID", {{"type", "string"}}}, {"processID", {{"type", "string"}}}, {"type", {{"type", "string"}}},
+                       {"scene", {{"type", "string"}, {"nullable", true}, {"description", "the scenario's name"}}},
+                       {"preset", {{"type", "string"}, {"nullable", true}, {"description", "the preset it was made from"}}},
                        {"status", {{"type", "string"}, {"enum", {"accepted", "running", "successful", "failed", "dismissed"}}}},
                        {"progress", {{"type", "integer"}, {"minimum", 0}, {"maximum", 100}}},
                        {"message", {{"type", "string"}}},

@@ -187,6 +187,12 @@ TEST(ServiceFlow, PresetOverridesAreAMergePatch) {
   // An OGC execute request wraps the same in "inputs".
   const auto [s2, n2] = svc.api->prepare_scenario(R"({"inputs":{"preset":"dambreak-2d","end_time":0.07}})");
   EXPECT_EQ(n2.at("end_time"), 0.07);
+  // The status info names the scene and the preset (the page lists runs by them).
+  Client c = svc.client();
+  const std::string id = submit(c, R"({"inputs":{"preset":"dambreak-2d","end_time":0.07}})");
+  const HttpReply st = c.get("/jobs/" + id);
+  EXPECT_EQ(st.j().at("scene"), "dambreak-2d");
+  EXPECT_EQ(st.j().at("preset"), "dambreak-2d");
 }
 
 }  // namespace
