@@ -2,7 +2,10 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -12,6 +15,14 @@
 #include "snowsph/scene_json.hpp"
 
 namespace snowsph::test {
+
+// A fresh, empty folder under the system's temp dir, unique to this process.
+inline std::filesystem::path temp_dir(const std::string& name) {
+  auto d = std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
 
 inline Scene load_scene(const std::string& name, const nlohmann::json& patch = nlohmann::json::object()) {
   std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + name);

@@ -14,17 +14,14 @@
 
 #include "snowsph/map_outputs.hpp"
 
+#include "scene_fixture.hpp"
+
 using namespace snowsph;
 using nlohmann::json;
 
 namespace {
 
-std::filesystem::path temp_dir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+using test::temp_dir;
 
 struct Asc {
   std::map<std::string, double> header;

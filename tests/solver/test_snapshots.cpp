@@ -10,16 +10,13 @@
 
 #include "snowsph/snapshot_writer.hpp"
 
+#include "scene_fixture.hpp"
+
 using namespace snowsph;
 
 namespace {
 
-std::filesystem::path temp_dir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+using test::temp_dir;
 
 // 4 fluid + 3 boundary particles whose values encode (frame, particle) so any mix-up shows.
 Particles make_particles(int frame) {
