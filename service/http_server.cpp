@@ -16,6 +16,7 @@ namespace snowsph::service {
 struct HttpServer::Impl {
   Api& api;
   httplib::Server svr;
+  int listen_fd = -1;  // the listening socket, to raise its backlog after httplib's listen()
   explicit Impl(Api& a) : api(a) {}
 };
 
@@ -74,6 +75,15 @@ HttpServer::HttpServer(Api& api, const ServiceConfig& cfg) : impl_(std::make_uni
   const int n = std::max(2, cfg.http_threads);
   svr.new_task_queue = [n] { return new httplib::ThreadPool(static_cast<std::size_t>(n)); };
   svr.set_payload_max_length(cfg.max_body_bytes);
+  // Debian's compiled httplib listens with a backlog of 5: a burst of more simultaneous connections (20
+  // concurrent submissions in the tests) had some reset unanswered. Keep the listening socket to raise the
+  // backlog after bind (listen() on a listening socket updates it, on Linux). SO_REUSEADDR only: httplib's
+  // default SO_REUSEPORT would let a second server bind the same port.
+  svr.set_socket_options([impl = impl_.get()](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    impl->listen_fd = sock;
+  });
   svr.set_read_timeout(10, 0);
   svr.set_write_timeout(30, 0);
   svr.set_keep_alive_timeout(2);  // also bounds how long stop() waits for idle keep-alive connections
@@ -120,6 +130,7 @@ int HttpServer::bind(const std::string& host, int port) {
   else if (!impl_->svr.bind_to_port(host, port)) bound = -1;
   if (bound <= 0) throw std::runtime_error("cannot listen on " + host + ":" + std::to_string(port) +
                                            " (address in use, or not an address of this machine)");
+  if (impl_->listen_fd >= 0) ::listen(impl_->listen_fd, SOMAXCONN);
   return bound;
 }
 

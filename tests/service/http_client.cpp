@@ -30,7 +30,10 @@ HttpReply Client::request(const std::string& method, const std::string& path, co
   else if (method == "DELETE") r = impl_->cli.Delete(path.c_str(), h);
   else if (method == "PUT") r = impl_->cli.Put(path.c_str(), h, body, "application/json");
   HttpReply out;
-  if (!r) return out;
+  if (!r) {  // no HTTP answer: status 0, the client's error in the body
+    out.body = httplib::to_string(r.error());
+    return out;
+  }
   out.status = r->status;
   out.body = r->body;
   for (const auto& [k, v] : r->headers) {

@@ -58,11 +58,17 @@ TEST(ServiceJobs, TwentyConcurrentSubmissionsWithTwoWorkersAllFinishOnce) {
     futures.push_back(std::async(std::launch::async, [&svc] {
       Client c = svc.client();
       const HttpReply r = c.post("/jobs", kTinyScene);
-      return r.status == 201 ? r.j().at("jobID").get<std::string>() : "status " + std::to_string(r.status);
+      return r.status == 201 ? r.j().at("jobID").get<std::string>()
+                             : "status " + std::to_string(r.status) + ": " + r.body.substr(0, 300);
     }));
   std::set<std::string> ids;
-  for (auto& f : futures) ids.insert(f.get());
-  ASSERT_EQ(ids.size(), 20u);
+  std::string failures;
+  for (auto& f : futures) {
+    std::string id = f.get();
+    if (id.rfind("status ", 0) == 0) failures += id + "\n";
+    ids.insert(std::move(id));
+  }
+  ASSERT_EQ(ids.size(), 20u) << failures;
   Client c = svc.client();
   for (const auto& id : ids) {
     const json s = wait_for_status(c, id, "successful,failed,dismissed", 120);
