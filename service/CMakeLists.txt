@@ -5,6 +5,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # The service without main(): tests link it too.
 add_library(snowsph_service STATIC
   api.cpp
+  api_jobs.cpp
   openapi.cpp
   worker_pool.cpp
   http_server.cpp

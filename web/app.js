@@ -390,7 +390,7 @@ function submitJson() {
 }
 
 // ---------------------------------------------------------------------------------------------- job list
-// The status info has no scene name: remember what this browser submitted, and the scene of fetched results.
+// Runs are named by the status info's scene (or preset); for older jobs, by what this browser submitted.
 const NAMES_KEY = 'snowsph.jobNames';
 const names = (() => { try { return JSON.parse(localStorage.getItem(NAMES_KEY) ?? '{}'); } catch { return {}; } })();
 function rememberName(id, name) {

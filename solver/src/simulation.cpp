@@ -75,15 +75,12 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     // Bin only the fluid and the boundary particles some fluid can reach before the next build. Within a
     // step (predictor -> corrector) the set only grows, so a particle's update is never cut in half; a
     // newly reached one starts the step from its current state, as it would have with nothing skipped.
-    fluid_mask_.resize(nb);
-    for (std::size_t i = 0; i < nb; ++i) fluid_mask_[i] = P_.kind[i] == Kind::Fluid;
     const bool mid_step = !allow_reorder && !renumbered && bin_mask_.size() == nb;
-    std::vector<std::uint8_t> previous;
-    if (mid_step) previous = bin_mask_;
+    if (mid_step) previous_mask_.swap(bin_mask_);  // kept, no allocation: the buffers trade places
     search_.mark_reachable(P_.x, fluid_mask_, bin_mask_);
     if (mid_step)
       for (std::size_t i = 0; i < nb; ++i) {
-        if (previous[i]) { bin_mask_[i] = 1; continue; }
+        if (previous_mask_[i]) { bin_mask_[i] = 1; continue; }
         if (bin_mask_[i] && rho0_.size() == nb) rho0_[i] = P_.rho[i];
       }
     search_.update(P_.x, &bin_mask_);
@@ -128,9 +125,11 @@ void Simulation::reorder_by_cell() {
   permute(P_.wall_normal, order, sv);
   permute(P_.wall_depth, order, sd);
   passive_.resize(P_.size());
+  fluid_mask_.resize(P_.size());
   fluid_idx_.clear();
   for (std::size_t i = 0; i < P_.size(); ++i) {
     passive_[i] = P_.kind[i] != Kind::Fluid;
+    fluid_mask_[i] = !passive_[i];
     if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
   }
   n_fluid_ = fluid_idx_.size();

@@ -129,7 +129,7 @@ class Simulation {
   // The particles each loop visits: fluid plus the boundary particles some fluid can reach (or all), in index
   // order; the fluid alone (for the viscous solve); which ones are binned in the grid.
   std::vector<std::uint32_t> active_, fluid_idx_;
-  std::vector<std::uint8_t> fluid_mask_, bin_mask_;
+  std::vector<std::uint8_t> fluid_mask_, bin_mask_, previous_mask_;  // fluid_mask_ set with passive_
   std::int64_t active_boundary_sum_ = 0;
   std::size_t active_boundary_max_ = 0;
   std::size_t lost_count_ = 0;
