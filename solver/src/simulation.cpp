@@ -29,6 +29,21 @@ void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::ve
   for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = a[order[k]];
   a.swap(scratch);
 }
+
+// The phase timer: adds the seconds between construction and destruction to `total`.
+using Clock = std::chrono::steady_clock;
+struct PhaseClock {
+  double& total;
+  Clock::time_point t0 = Clock::now();
+  ~PhaseClock() { total += std::chrono::duration<double>(Clock::now() - t0).count(); }
+};
+// Seconds since t, and t reset to now.
+double lap(Clock::time_point& t) {
+  const Clock::time_point now = Clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
 }  // namespace
 
 Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
@@ -52,6 +67,7 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
 }
 
 void Simulation::update_neighbors(bool allow_reorder, bool force) {
+  PhaseClock timer{phase_.neighbors};
   const std::size_t n = P_.size();
   if (!force && x_built_.size() == n) {
     double dmax2 = 0;
@@ -189,6 +205,7 @@ Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const 
 
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
 void Simulation::evaluate(bool viscosity_needed) {
+  auto t_phase = Clock::now();
   const std::size_t n = P_.size();
   p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
@@ -275,6 +292,7 @@ void Simulation::evaluate(bool viscosity_needed) {
   // Cap statistics count fluid particles only (a wall's mu_eq is never used: see the Morris term below).
   if (bingham && viscous) { cap_hits_ += capped; mu_evals_ += static_cast<std::int64_t>(n_fluid_); }
   mu_max_ = mu_max;
+  phase_.density += lap(t_phase);
 
   // Pass 2: momentum for fluid particles; boundary particles stay fixed.
   const auto& av = cfg_.art_visc;
@@ -318,10 +336,12 @@ void Simulation::evaluate(bool viscosity_needed) {
     }
     acc_[i] = a + g;
   }
+  phase_.forces += lap(t_phase);
 }
 
 bool Simulation::step() {
   if (diag_) return false;
+  PhaseClock timer{phase_.step};
   // Lost fluid (the loss rule) leaves at the next renumbering; make that now, so a particle that fell off
   // never travels on to the domain's edge.
   bool lost = false;
@@ -424,6 +444,7 @@ void Simulation::restore_step_start() {
 bool Simulation::viscous_step(double dt) {
   const auto t0 = std::chrono::steady_clock::now();
   update_neighbors(false);
+  PhaseClock timer{phase_.viscous};
   for (const std::uint32_t i : active_) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
   v_explicit_ = P_.v;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;

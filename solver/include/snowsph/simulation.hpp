@@ -91,6 +91,13 @@ class Simulation {
     double last_residual = 0, max_residual = 0, seconds = 0;
   };
   const SolveStats& viscous_solve_stats() const { return solve_stats_; }
+  // Wall seconds per phase since construction or reset_phase_times(), for `snowsph bench` (a few steady_clock
+  // reads per step, no allocation): neighbour-list checks, builds and renumbering; the density /
+  // velocity-gradient pass (with the equation of state); the force pass; the implicit viscous solve (after its
+  // list check); and all of step(), so that step - the nested phases = integration, time step and checks.
+  struct PhaseTimes { double neighbors = 0, density = 0, forces = 0, viscous = 0, step = 0; };
+  const PhaseTimes& phase_times() const { return phase_; }
+  void reset_phase_times() { phase_ = PhaseTimes{}; }
 
  private:
   // Rates drho_, acc_ at the current state; viscosity_needed = false skips mu_eq and the stress.
@@ -143,6 +150,7 @@ class Simulation {
   std::vector<Vec3> v_explicit_, v_picard_;
   ImplicitViscositySolver viscous_solver_;
   SolveStats solve_stats_;
+  PhaseTimes phase_;
   double mu_max_ = 0;
   std::vector<Vec3> x0_, v0_;
   std::vector<double> rho0_;
