@@ -17,6 +17,8 @@ add_executable(snowsph
   main.cpp
   cli_run.cpp
   bench.cpp
+  bench_cases.cpp
+  bench_floor.cpp
   serve.cpp
 )
 target_link_libraries(snowsph PRIVATE snowsph_io snowsph_service)

@@ -1,26 +1,31 @@
-// `snowsph bench`: times the force evaluation and the full predictor-corrector step of a 3-D dam break
-// (the DualSPHysics CaseDambreak tank and water volume, without its obstacle) with 1 and 2 threads.
-// Prints medians of repeats. A benchmark, not a test: nothing here asserts a speed.
+// `snowsph bench`: the performance figures of issue 8 (docs/performance.md). Runs each case in a child process
+// of its own (bench.hpp) and prints, per case and thread count (1, 2): particles, neighbours per particle,
+// steps, time per step, particle-steps per second, the split of a step's time, peak memory per particle, and
+// the floor (STREAM bandwidth and FMA rate against the flops and bytes of a particle-step). Cases: the 3-D dam
+// break at about 1e4, 1e5, 1e6 fluid particles; DualSPHysics' CaseDambreak (with its obstacle) at its dp =
+// 0.0085 m with h = 1.3 dx and 1.73 dx; Kato A at the preview and the paper resolution, from t = 0.
+// `--scene FILE --end T` instead times a scene's run with and without boundary skipping.
+// A benchmark, not a test: nothing here asserts a speed. Load average printed beside every figure.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
+#include "bench.hpp"
 #include "cli.hpp"
-#include "snowsph/geometry.hpp"
 #include "snowsph/run.hpp"
 #include "snowsph/scene_json.hpp"
-#include "snowsph/simulation.hpp"
 
 namespace snowsph::cli {
 namespace {
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
+using bench::Figures;
 
 std::string cpu_model() {
   std::ifstream f("/proc/cpuinfo");
@@ -29,24 +34,51 @@ std::string cpu_model() {
   return "unknown";
 }
 
-struct Case { SolverConfig cfg; Geometry geo; };
+double load1() {
+  std::ifstream f("/proc/loadavg");
+  double l = -1;
+  f >> l;
+  return l;
+}
 
-// Tank 1.6 x 0.67 x 0.4 m (open top), water 0.4 x 0.67 x 0.3 m against the x = 0 wall.
-Case dambreak(std::size_t fluid_target, double h_factor) {
-  Case c;
-  const double vol = 0.4 * 0.67 * 0.3;
-  c.cfg.dim = 3;
-  c.cfg.dx = std::cbrt(vol / static_cast<double>(fluid_target));
-  c.cfg.h_factor = h_factor;
-  c.cfg.reference_depth = 0.3;
-  c.cfg.art_visc.alpha = 0.1;  // CaseDambreak's value
-  c.cfg.domain = {{-0.1, -0.1, -0.1}, {1.7, 0.77, 1.0}};
-  c.geo.blocks.push_back({{{0, 0, 0}, {0.4, 0.67, 0.3}}, {}, true});
-  Wall tank;
-  tank.type = WallType::Tank;
-  tank.box = {{0, 0, 0}, {1.6, 0.67, 0.4}};
-  c.geo.walls.push_back(tank);
-  return c;
+std::string self_exe() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "snowsph";
+}
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs `snowsph bench --child args...` and collects its "@key value" lines; other output is passed on.
+Figures child(const std::vector<std::string>& args) {
+  std::string cmd = quote(self_exe());
+  cmd += " bench --child";
+  for (const auto& a : args) cmd.append(" ").append(quote(a));
+  std::fflush(stdout);
+  Figures f;
+  f["load"] = load1();
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) { f["rc"] = -1; return f; }
+  char line[1024];
+  while (std::fgets(line, sizeof line, p)) {
+    std::istringstream s(line);
+    std::string key;
+    double v = 0;
+    if (line[0] == '@' && (s >> key >> v)) f[key.substr(1)] = v;
+    else std::fputs(line, stderr);
+  }
+  const int st = pclose(p);
+  f["rc"] = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return f;
+}
+
+double get(const Figures& f, const std::string& k) {
+  const auto it = f.find(k);
+  return it == f.end() ? 0 : it->second;
 }
 
 // `--scene FILE --end T`: the scene's run from t = 0 to T (no outputs), with and without skipping the
@@ -58,7 +90,7 @@ int bench_scene(const std::string& file, double end, int threads, int repeats) {
     return 2;
   }
   std::printf("snowsph bench: %s from 0 to %.3g s, %d thread(s), median of %d run(s)\n", file.c_str(), end, threads, repeats);
-  std::printf("machine: %s, %u hardware threads\n", cpu_model().c_str(), std::thread::hardware_concurrency());
+  std::printf("machine: %s, %u hardware threads, load %.2f\n", cpu_model().c_str(), std::thread::hardware_concurrency(), load1());
   std::printf("%6s %8s %9s %8s %12s %10s %10s %14s %14s\n", "skip", "fluid", "boundary", "steps", "active_mean",
               "active_max", "wall_s", "p-steps/s", "fluid-p-st/s");
   for (bool skip : {true, false}) {
@@ -73,7 +105,7 @@ int bench_scene(const std::string& file, double end, int threads, int repeats) {
       r = run_scene(s, opt);
       wall.push_back(r.wall_seconds);
     }
-    const double w = median(wall), n = static_cast<double>(r.fluid_particles + r.boundary_particles);
+    const double w = bench::median(wall), n = static_cast<double>(r.fluid_particles + r.boundary_particles);
     const double act = r.avalanche ? r.avalanche->active_boundary_mean : 0;
     const double act_max = r.avalanche ? static_cast<double>(r.avalanche->active_boundary_max) : 0;
     std::printf("%6s %8zu %9zu %8lld %12.0f %10.0f %10.1f %14.3g %14.3g\n", skip ? "on" : "off", r.fluid_particles,
@@ -83,54 +115,185 @@ int bench_scene(const std::string& file, double end, int threads, int repeats) {
   return 0;
 }
 
+struct Case {
+  std::string name;
+  std::vector<std::string> args;  // child arguments without --threads
+  Figures t[2];                   // 1 and 2 threads
+};
+
+std::string fmt_m(double v) { char b[32]; std::snprintf(b, sizeof b, "%.3g M", v / 1e6); return b; }
+
+void print_cases(const std::vector<Case>& cases, const Figures floor[2], double steps_per_build) {
+  std::printf("\n== Rates (p-steps/s: all particles x steps / s; fluid: fluid particles only) ==\n");
+  std::printf("%-26s %3s %9s %8s %7s %6s %5s %9s %10s %10s %10s %5s\n", "case", "thr", "particles", "fluid",
+              "neigh/p", "list/p", "steps", "step_ms", "p-steps/s", "fluid p/s", "flowing*", "load");
+  for (const auto& c : cases)
+    for (int k = 0; k < 2; ++k) {
+      const Figures& f = c.t[k];
+      if (get(f, "rc") != 0 || get(f, "step_s") <= 0) { std::printf("%-26s %3d  failed (rc %g)\n", c.name.c_str(), k + 1, get(f, "rc")); continue; }
+      const double n = get(f, "particles"), st = get(f, "step_s");
+      // Flowing: the timed steps' list builds replaced by one per steps_per_build steps (measured in motion).
+      const double flow = st - get(f, "builds") * get(f, "build_s") / std::max(1.0, get(f, "steps")) +
+                          (steps_per_build > 0 ? get(f, "build_s") / steps_per_build : 0);
+      std::printf("%-26s %3d %9.0f %8.0f %7.1f %6.1f %5.0f %9.2f %10s %10s %10s %5.2f\n", c.name.c_str(), k + 1, n,
+                  get(f, "fluid"), get(f, "mean_neighbors"), get(f, "list_entries") / n, get(f, "steps"), 1e3 * st,
+                  fmt_m(n / st).c_str(), fmt_m(get(f, "fluid") / st).c_str(), fmt_m(n / flow).c_str(), get(f, "load"));
+    }
+  std::printf("* flowing: the timed steps' list builds replaced by one build (timed separately) every %.2f steps,\n"
+              "  the rate measured on the dam break in motion; the timed steps start from rest, when the list is\n"
+              "  almost never rebuilt.\n", steps_per_build);
+
+  std::printf("\n== Split of a step (ms per step; %% of the step), list build (ms each), outputs amortised ==\n");
+  std::printf("%-26s %3s %15s %15s %15s %15s %15s %15s %9s %6s\n", "case", "thr", "neighbours", "density/grad",
+              "forces", "viscous solve", "integration", "output", "build_ms", "cg/sol");
+  for (const auto& c : cases)
+    for (int k = 0; k < 2; ++k) {
+      const Figures& f = c.t[k];
+      if (get(f, "rc") != 0) continue;
+      const double total = get(f, "ph_step") + get(f, "output_per_step_s");
+      std::printf("%-26s %3d", c.name.c_str(), k + 1);
+      for (const char* p : {"ph_neighbors", "ph_density", "ph_forces", "ph_viscous", "ph_integration", "output_per_step_s"})
+        std::printf(" %8.2f (%3.0f%%)", 1e3 * get(f, p), total > 0 ? 100 * get(f, p) / total : 0);
+      std::printf(" %9.1f %6.1f\n", 1e3 * get(f, "build_s"), get(f, "cg_per_solve"));
+    }
+
+  std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor ==\n");
+  std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), peaks at the same thread count;\n"
+              "       'scalar' uses the one-lane FMA rate (our pair loops are not vectorised).\n");
+  std::printf("%-26s %7s %9s %9s %10s %9s %11s %11s %11s %9s %9s\n", "case", "eff_2t", "B/p (1t)", "B/p (2t)",
+              "flop/p-st", "B/p-st", "floor 2t", "scalar 2t", "measured 2t", "x floor", "x scalar");
+  for (const auto& c : cases) {
+    const Figures &a = c.t[0], &b = c.t[1];
+    if (get(a, "rc") != 0 || get(b, "rc") != 0) continue;
+    const double n = get(b, "particles");
+    const auto ops = bench::step_ops(get(b, "pairs_ff"), get(b, "pairs_fw"), get(b, "pairs_wf"), get(b, "list_entries"),
+                                     get(b, "fluid"), get(b, "active_boundary"));
+    const double eff = get(a, "step_s") / get(b, "step_s") / 2;
+    const double bw = get(floor[1], "triad_best_Bps");
+    const double fl = std::max(ops.flops / get(floor[1], "fma_vector_flops"), ops.bytes / bw);
+    const double fs = std::max(ops.flops / get(floor[1], "fma_scalar_flops"), ops.bytes / bw);
+    const double m = get(b, "step_s");
+    std::printf("%-26s %6.0f%% %9.0f %9.0f %10.0f %9.0f %11s %11s %11s %9.1f %9.1f\n", c.name.c_str(), 100 * eff,
+                get(a, "bytes_per_particle"), get(b, "bytes_per_particle"), ops.flops / n, ops.bytes / n,
+                fmt_m(n / fl).c_str(), fmt_m(n / fs).c_str(), fmt_m(n / m).c_str(), m / fl, m / fs);
+  }
+}
+
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& args) {
-  std::size_t target = 100000;
-  int repeats = 5, nsteps = 5;
-  double h_factor = 1.3;
-  std::string scene;
+  if (args.size() >= 2 && args[0] == "--child") {
+    const std::vector<std::string> rest(args.begin() + 2, args.end());
+    if (args[1] == "dambreak") return bench::child_dambreak(rest);
+    if (args[1] == "scene") return bench::child_scene(rest);
+    if (args[1] == "flow") return bench::child_flow(rest);
+    if (args[1] == "floor") return bench::child_floor(rest);
+    throw UsageError("unknown bench child '" + args[1] + "'");
+  }
+  std::vector<std::size_t> sizes{10000, 100000, 1000000};
+  int repeats = 0, nsteps = 0, kato_steps = 200;
+  double h_factor = 1.3, flow_end = 0.5;
+  std::string scene, sections = "floor,flow,dambreak,case,kato";
   double end = 0.5;
   int threads = 2;
   bool repeats_given = false;
   for (std::size_t k = 0; k < args.size(); ++k) {
-    if (args[k] == "--scene" && k + 1 < args.size()) scene = args[++k];
-    else if (args[k] == "--end" && k + 1 < args.size()) end = std::stod(args[++k]);
-    else if (args[k] == "--threads" && k + 1 < args.size()) threads = int_option("--threads", args[++k], 1, 1024);
-    else if (args[k] == "--particles" && k + 1 < args.size()) target = int_option("--particles", args[++k], 100, 20000000);
-    else if (args[k] == "--repeats" && k + 1 < args.size()) { repeats = int_option("--repeats", args[++k], 1, 1000); repeats_given = true; }
-    else if (args[k] == "--steps" && k + 1 < args.size()) nsteps = int_option("--steps", args[++k], 1, 100000);
-    else if (args[k] == "--h-factor" && k + 1 < args.size()) h_factor = std::stod(args[++k]);
+    const bool more = k + 1 < args.size();
+    if (args[k] == "--scene" && more) scene = args[++k];
+    else if (args[k] == "--end" && more) end = std::stod(args[++k]);
+    else if (args[k] == "--threads" && more) threads = int_option("--threads", args[++k], 1, 1024);
+    else if (args[k] == "--particles" && more) sizes = {static_cast<std::size_t>(int_option("--particles", args[++k], 100, 20000000))};
+    else if (args[k] == "--sizes" && more) {
+      sizes.clear();
+      std::stringstream s(args[++k]);
+      for (std::string v; std::getline(s, v, ',');) sizes.push_back(static_cast<std::size_t>(int_option("--sizes", v, 100, 20000000)));
+    } else if (args[k] == "--repeats" && more) { repeats = int_option("--repeats", args[++k], 1, 1000); repeats_given = true; }
+    else if (args[k] == "--steps" && more) nsteps = int_option("--steps", args[++k], 1, 100000);
+    else if (args[k] == "--kato-steps" && more) kato_steps = int_option("--kato-steps", args[++k], 1, 1000000);
+    else if (args[k] == "--flow-end" && more) flow_end = std::stod(args[++k]);
+    else if (args[k] == "--h-factor" && more) h_factor = std::stod(args[++k]);
+    else if (args[k] == "--sections" && more) sections = args[++k];
     else throw UsageError("unexpected argument '" + args[k] + "'");
   }
   if (!scene.empty()) return bench_scene(scene, end, threads, repeats_given ? repeats : 1);
-  const Case c = dambreak(target, h_factor);
-  const Particles initial = build_particles(c.cfg, c.geo);
-  std::printf("snowsph bench: 3-D dam break (CaseDambreak tank, no obstacle), dx = %.5f m, h = %.3f dx\n",
-              c.cfg.dx, c.cfg.h_factor);
-  std::printf("machine: %s, %u hardware threads\n", cpu_model().c_str(), std::thread::hardware_concurrency());
-  std::printf("%8s %10s %10s %10s %12s %12s %14s %14s\n", "threads", "fluid", "boundary", "neigh/p", "eval_ms",
-              "step_ms", "p-steps/s", "fluid-p-st/s");
-  for (int threads : {1, 2}) {
-    Simulation sim(c.cfg, initial, threads);
-    for (int w = 0; w < 2; ++w) sim.step();  // warm-up: caches, first reorder
-    std::vector<double> eval, step;
-    using clk = std::chrono::steady_clock;
-    for (int r = 0; r < repeats; ++r) {
-      auto t0 = clk::now();
-      sim.compute_rates();
-      eval.push_back(std::chrono::duration<double>(clk::now() - t0).count());
-      t0 = clk::now();
-      for (int s = 0; s < nsteps; ++s) sim.step();
-      step.push_back(std::chrono::duration<double>(clk::now() - t0).count() / nsteps);
+  const std::string listed = ',' + sections + ',';
+  auto want = [&](const char* s) { return listed.find(std::string(",").append(s).append(",")) != std::string::npos; };
+
+  const std::time_t now = std::time(nullptr);
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  std::printf("snowsph bench, %s\nmachine: %s, %u hardware threads; compiler GCC %s; load (1 min) %.2f\n", date,
+              cpu_model().c_str(), std::thread::hardware_concurrency(), __VERSION__, load1());
+
+  Figures floor[2];
+  if (want("floor")) {
+    std::printf("\n== Floor kernels (best of repeats) ==\n%3s %14s %14s %16s %16s %5s\n", "thr", "triad GB/s",
+                "(median)", "FMA GFLOP/s", "scalar GFLOP/s", "load");
+    for (int t = 1; t <= 2; ++t) {
+      floor[t - 1] = child({"floor", "--threads", std::to_string(t)});
+      const Figures& f = floor[t - 1];
+      std::printf("%3d %14.1f %14.1f %16.1f %16.1f %5.2f\n", t, get(f, "triad_best_Bps") / 1e9, get(f, "triad_median_Bps") / 1e9,
+                  get(f, "fma_vector_flops") / 1e9, get(f, "fma_scalar_flops") / 1e9, get(f, "load"));
     }
-    const double n = static_cast<double>(sim.particles().size()), nf = static_cast<double>(sim.fluid_count());
-    const double st = median(step);
-    std::printf("%8d %10.0f %10.0f %10.1f %12.2f %12.2f %14.3g %14.3g\n", threads, nf, n - nf,
-                sim.mean_neighbors(), 1e3 * median(eval), 1e3 * st, n / st, nf / st);
   }
-  std::printf("(medians of %d repeats of 1 evaluation and of %d steps; a step is one predictor-corrector step = 2 evaluations)\n",
-              repeats, nsteps);
+  double steps_per_build = 0;
+  if (want("flow") && flow_end > 0) {
+    const Figures f = child({"flow", "--particles", "3000", "--end", std::to_string(flow_end), "--threads", "2"});
+    steps_per_build = get(f, "builds") > 0 ? get(f, "steps") / get(f, "builds") : 0;
+    std::printf("\n== Dam break in motion (%.0f fluid, %.0f particles, 0 to %.2f s, 2 threads, load %.2f) ==\n"
+                "%.0f steps, %.0f list builds: one every %.2f steps; %.2f ms per step (neighbours %.0f%%, density %.0f%%,\n"
+                "forces %.0f%%, integration %.0f%%), %.1f neighbours per fluid particle at the end\n",
+                get(f, "fluid"), get(f, "particles"), get(f, "sim_time_s"), get(f, "load"), get(f, "steps"), get(f, "builds"),
+                steps_per_build, 1e3 * get(f, "step_s"), 100 * get(f, "ph_neighbors") / get(f, "step_s"),
+                100 * get(f, "ph_density") / get(f, "step_s"), 100 * get(f, "ph_forces") / get(f, "step_s"),
+                100 * get(f, "ph_integration") / get(f, "step_s"), get(f, "mean_neighbors"));
+  }
+
+  std::vector<Case> cases;
+  char hs[32];
+  std::snprintf(hs, sizeof hs, "%.2f", h_factor);
+  if (want("dambreak"))
+    for (std::size_t n : sizes) {
+      const int st = nsteps ? nsteps : n <= 20000 ? 20 : n <= 200000 ? 5 : 2;
+      const int rp = repeats ? repeats : n <= 200000 ? 5 : 2;
+      cases.push_back({"dambreak " + std::to_string(n / 1000) + "k h=" + hs,
+                       {"dambreak", "--particles", std::to_string(n), "--h-factor", hs, "--steps", std::to_string(st),
+                        "--repeats", std::to_string(rp)}, {}});
+    }
+  if (want("case"))
+    for (const char* h : {"1.30", "1.73"})
+      cases.push_back({std::string("CaseDambreak dp85 h=") + h,
+                       {"dambreak", "--dp", "0.0085", "--obstacle", "1", "--h-factor", h, "--steps",
+                        std::to_string(nsteps ? nsteps : 5), "--repeats", std::to_string(repeats ? repeats : 3)}, {}});
+  const std::string dir = SNOWSPH_SCENES_DIR;
+  if (want("kato"))
+    for (const char* s : {"kato-a-preview", "kato-a"})
+      cases.push_back({std::string(s) + " 0-" + std::to_string(kato_steps) + " st",
+                       {"scene", "--scene", dir + "/" + s + ".json", "--steps", std::to_string(kato_steps)}, {}});
+  for (auto& c : cases)
+    for (int t = 1; t <= 2; ++t) {
+      auto a = c.args;
+      a.insert(a.end(), {"--threads", std::to_string(t)});
+      c.t[t - 1] = child(a);
+      const Figures& f = c.t[t - 1];
+      std::printf("  done: %-26s %d thread(s): %.2f ms/step, load %.2f\n", c.name.c_str(), t, 1e3 * get(f, "step_s"), get(f, "load"));
+    }
+  print_cases(cases, floor, steps_per_build);
+
+  // Kato: the steps from t = 0 extrapolated to the scene's end time at the first steps' cost and time step.
+  for (const auto& c : cases) {
+    if (c.args[0] != "scene" || get(c.t[1], "rc") != 0) continue;
+    const Figures& f = c.t[1];
+    const double steps_end = get(f, "end_time_s") / get(f, "dt_s");
+    std::printf("%s, 2 threads: dt %.3g s over the first %.0f steps (%.3f s simulated); %.1f ms/step (+%.2f ms outputs);\n"
+                "  %.0f s would take about %.0f steps and %.0f s (%.1f min) at that cost and time step - an extrapolation\n"
+                "  from the snow's fall (few boundary particles active, dt at its largest), not a run.\n",
+                c.name.c_str(), get(f, "dt_s"), get(f, "steps"), get(f, "sim_time_s"), 1e3 * get(f, "step_s"),
+                1e3 * get(f, "output_per_step_s"), get(f, "end_time_s"), steps_end,
+                steps_end * (get(f, "step_s") + get(f, "output_per_step_s")),
+                steps_end * (get(f, "step_s") + get(f, "output_per_step_s")) / 60);
+  }
+  std::printf("\nload (1 min) at the end: %.2f\n", load1());
   return 0;
 }
 

@@ -12,7 +12,8 @@ const char* kUsage =
     "  run SCENE.json --out DIR [--threads N] [--no-frames]   run a scene, write summary/series/frames\n"
     "  check SCENE.json                                       validate a scene and describe it\n"
     "  params [--markdown]                                    list every scene parameter\n"
-    "  bench [--particles N] [--repeats R] [--steps S]        time the force evaluation and the step\n"
+    "  bench [--sizes N,...] [--sections floor,flow,dambreak,case,kato] [--kato-steps N]\n"
+    "        | bench --scene SCENE.json --end T [--threads N]  performance figures (docs/performance.md)\n"
     "  serve [--host H] [--port P] [--data DIR] [--workers N] [--threads-per-job M] [--token-file F]\n"
     "        [--scenes DIR] [--web DIR] [--max-particles N] [--max-queue N] [--max-body BYTES] [--http-threads N]\n"
     "                                                         the HTTP job service (see docs/api.md)\n";

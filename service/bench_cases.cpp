@@ -1,0 +1,271 @@
+// The cases of `snowsph bench`, each run in a child process of its own (bench.hpp): the 3-D dam break at a
+// given particle count or spacing (with or without the CaseDambreak obstacle), a scene file from t = 0 (Kato
+// A), and the dam break in motion (how often the neighbour list is rebuilt once the water flows).
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+#include "bench.hpp"
+#include "cli.hpp"
+#include "snowsph/avalanche.hpp"
+#include "snowsph/geometry.hpp"
+#include "snowsph/metrics.hpp"
+#include "snowsph/scene_json.hpp"
+#include "snowsph/simulation.hpp"
+#include "snowsph/snapshot_writer.hpp"
+#include "snowsph/vtk_writer.hpp"
+
+namespace snowsph::cli::bench {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+double vm_kib(const char* field) {
+  std::ifstream f("/proc/self/status");
+  const std::string key = std::string(field) + ":";
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind(key, 0) == 0) return std::stod(line.substr(key.size()));
+  return 0;
+}
+
+void emit(const std::string& key, double value) { std::printf("@%s %.9g\n", key.c_str(), value); }
+
+namespace {
+
+using clk = std::chrono::steady_clock;
+double since(clk::time_point t0) { return std::chrono::duration<double>(clk::now() - t0).count(); }
+
+// The DualSPHysics CaseDambreak tank (1.6 x 0.67 x 0.4 m, open top) with its water (0.4 x 0.67 x 0.3 m against
+// the x = 0 wall) and, optionally, its obstacle (0.12 x 0.12 x 0.45 m at x = 0.9, y = 0.24). Spacing dx
+// either given or chosen for about `fluid_target` fluid particles; alpha = 0.1 as in CaseDambreak.
+Scene dambreak(double dx, std::size_t fluid_target, double h_factor, bool obstacle) {
+  Scene s;
+  SolverConfig& c = s.solver;
+  c.dim = 3;
+  c.dx = dx > 0 ? dx : std::cbrt(0.4 * 0.67 * 0.3 / static_cast<double>(fluid_target));
+  c.h_factor = h_factor;
+  c.reference_depth = 0.3;
+  c.art_visc.alpha = 0.1;
+  c.domain = {{-0.1, -0.1, -0.1}, {1.7, 0.77, 1.0}};
+  s.geometry.blocks.push_back({{{0, 0, 0}, {0.4, 0.67, 0.3}}, {}, true});
+  Wall tank;
+  tank.type = WallType::Tank;
+  tank.box = {{0, 0, 0}, {1.6, 0.67, 0.4}};
+  s.geometry.walls.push_back(tank);
+  if (obstacle) {
+    Wall box;
+    box.type = WallType::SolidBox;
+    box.box = {{0.9, 0.24, 0}, {1.02, 0.36, 0.45}};
+    s.geometry.walls.push_back(box);
+  }
+  s.run.output_interval = 0.005;  // dambreak-3d.json's, for the amortised output cost
+  s.run.frame_interval = 0.02;
+  return s;
+}
+
+// One list build as Simulation::update_neighbors does it (reach marks, binning, search, transpose), timed,
+// then the directed pairs within 2h by class and the stored entries (with the skin).
+void list_figures(const Simulation& sim, int threads) {
+  const SolverConfig& cfg = sim.config();
+  const Particles& P = sim.particles();
+  const std::size_t n = P.size();
+  NeighborhoodSearch ns(2.0 * cfg.h() * (1.0 + kNeighborSkinFraction), cfg.domain, cfg.periodic, cfg.dim);
+  std::vector<std::uint8_t> passive(n), fluid(n), bin;
+  for (std::size_t i = 0; i < n; ++i) fluid[i] = !(passive[i] = !P.is_fluid(i));
+  NeighborList nl;
+  std::vector<double> t;
+  for (int r = 0; r < 3; ++r) {
+    const auto t0 = clk::now();
+    if (cfg.skip_unreached_boundary) {
+      ns.update(P.x);
+      ns.mark_reachable(P.x, fluid, bin);
+      ns.update(P.x, &bin);
+    } else {
+      ns.update(P.x);
+    }
+    ns.find_neighbors(P.x, nl, threads, nullptr, &passive);
+    t.push_back(since(t0));
+  }
+  double ff = 0, fw = 0, wf = 0;
+  const double r2 = 4.0 * cfg.h() * cfg.h();
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl.index[k];
+      const Vec3 d = ns.displacement(P.x[i], P.x[j]);
+      if (dot(d, d) >= r2) continue;
+      (P.is_fluid(i) ? (P.is_fluid(j) ? ff : fw) : wf) += 1;
+    }
+  emit("build_s", median(t));
+  emit("list_entries", static_cast<double>(nl.total()));
+  emit("pairs_ff", ff);
+  emit("pairs_fw", fw);
+  emit("pairs_wf", wf);
+}
+
+// Cost of the outputs: one series row, one frame (VTK + HDF5, the second append: the first also writes the
+// boundary), amortised over the steps between rows and frames at the run's mean time step.
+void output_figures(const Simulation& sim, const Scene& scene, double dt) {
+  const auto dir = std::filesystem::temp_directory_path() / ("snowsph-bench-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::optional<AvalancheMonitor> aval;
+  if (scene.flume) aval.emplace(*scene.flume, scene.solver);
+  auto t0 = clk::now();
+  NamedValues row = series_row(sim, scene.metrics);
+  if (aval)
+    for (auto& kv : aval->sample(sim)) row.push_back(std::move(kv));
+  const double row_s = since(t0);
+  double frame_s = 0;
+  {
+    SnapshotWriter h5(dir / "snapshots.h5", "{}", scene.solver.dim);
+    for (int k = 0; k < 2; ++k) {
+      t0 = clk::now();
+      const std::vector<double> p = sim.pressure();
+      write_vtp(dir / "frame.vtp", sim.particles(), p);
+      h5.append(sim.time() + k, sim.particles(), p, sim.viscosity());
+      frame_s = since(t0);
+    }
+  }
+  std::filesystem::remove_all(dir);
+  emit("row_s", row_s);
+  emit("frame_s", frame_s);
+  const double fi = scene.run.frame_interval;
+  emit("output_per_step_s", dt * (row_s / scene.run.output_interval + (fi > 0 ? frame_s / fi : 0)));
+}
+
+// Steps the simulation `repeats` x `steps` times (after `warmup` steps), then prints the figures.
+int measure(const Scene& scene, int threads, int warmup, int repeats, int steps) {
+  const double rss0 = vm_kib("VmRSS");
+  Simulation sim(scene.solver, build_particles(scene.solver, scene.geometry), threads);
+  for (int w = 0; w < warmup; ++w)
+    if (!sim.step()) break;
+  sim.reset_phase_times();
+  const auto builds0 = sim.neighbor_list_builds();
+  const auto steps0 = sim.steps();
+  const double t_start = sim.time();
+  const Simulation::SolveStats vs0 = sim.viscous_solve_stats();
+  std::vector<double> per_step;
+  double active = 0;
+  for (int r = 0; r < repeats && !sim.diagnostic(); ++r) {
+    const auto t0 = clk::now();
+    int done = 0;
+    for (; done < steps && sim.step(); ++done) active += static_cast<double>(sim.active_boundary());
+    if (done > 0) per_step.push_back(since(t0) / done);
+  }
+  const double hwm = vm_kib("VmHWM");
+  if (sim.diagnostic()) std::fprintf(stderr, "unstable: %s\n", sim.diagnostic()->message().c_str());
+  const double ns = static_cast<double>(sim.steps() - steps0);
+  const double n = static_cast<double>(sim.particles().size()), nf = static_cast<double>(sim.fluid_count());
+  emit("particles", n);
+  emit("fluid", nf);
+  emit("active_boundary", ns > 0 ? active / ns : 0);
+  emit("mean_neighbors", sim.mean_neighbors());
+  emit("steps", ns);
+  emit("step_s", median(per_step));
+  emit("sim_time_s", sim.time());
+  const double dt = ns > 0 ? (sim.time() - t_start) / ns : 0;
+  emit("dt_s", dt);
+  const auto& ph = sim.phase_times();
+  const double d = ns > 0 ? ns : 1;
+  emit("ph_neighbors", ph.neighbors / d);
+  emit("ph_density", ph.density / d);
+  emit("ph_forces", ph.forces / d);
+  emit("ph_viscous", ph.viscous / d);
+  emit("ph_integration", (ph.step - ph.neighbors - ph.density - ph.forces - ph.viscous) / d);
+  emit("ph_step", ph.step / d);
+  emit("builds", static_cast<double>(sim.neighbor_list_builds() - builds0));
+  const auto& vs = sim.viscous_solve_stats();
+  if (vs.solves > vs0.solves)
+    emit("cg_per_solve", static_cast<double>(vs.iterations - vs0.iterations) / static_cast<double>(vs.solves - vs0.solves));
+  emit("rss0_kib", rss0);
+  emit("hwm_kib", hwm);
+  emit("bytes_per_particle", (hwm - rss0) * 1024.0 / n);
+  list_figures(sim, threads);
+  output_figures(sim, scene, dt);
+  return sim.diagnostic() ? 1 : 0;
+}
+
+struct Options {
+  double dx = 0, h_factor = 1.3, end = 0.5;
+  std::size_t particles = 100000;
+  bool obstacle = false;
+  int threads = 1, steps = 5, repeats = 5, warmup = 2;
+  std::string scene;
+};
+
+Options parse(const std::vector<std::string>& args) {
+  Options o;
+  for (std::size_t k = 0; k + 1 < args.size(); k += 2) {
+    const std::string& a = args[k];
+    const std::string& v = args[k + 1];
+    if (a == "--dp") o.dx = std::stod(v);
+    else if (a == "--h-factor") o.h_factor = std::stod(v);
+    else if (a == "--end") o.end = std::stod(v);
+    else if (a == "--particles") o.particles = static_cast<std::size_t>(int_option(a, v, 100, 20000000));
+    else if (a == "--obstacle") o.obstacle = v == "1";
+    else if (a == "--threads") o.threads = int_option(a, v, 1, 1024);
+    else if (a == "--steps") o.steps = int_option(a, v, 1, 1000000);
+    else if (a == "--repeats") o.repeats = int_option(a, v, 1, 1000);
+    else if (a == "--warmup") o.warmup = int_option(a, v, 0, 1000000);
+    else if (a == "--scene") o.scene = v;
+    else throw UsageError("bench child: unexpected argument '" + a + "'");
+  }
+  return o;
+}
+
+}  // namespace
+
+int child_dambreak(const std::vector<std::string>& args) {
+  const Options o = parse(args);
+  const Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  emit("dx", s.solver.dx);
+  return measure(s, o.threads, o.warmup, o.repeats, o.steps);
+}
+
+int child_scene(const std::vector<std::string>& args) {
+  const Options o = parse(args);
+  const SceneLoad load = load_scene_file(o.scene);
+  if (!load.ok()) {
+    std::fprintf(stderr, "%s: %s", o.scene.c_str(), format_violations(load.violations).c_str());
+    return 2;
+  }
+  emit("dx", load.scene->solver.dx);
+  emit("end_time_s", load.scene->run.end_time);
+  return measure(*load.scene, o.threads, 0, 1, o.steps);  // one trajectory from t = 0
+}
+
+// The dam break flowing from t = 0 to --end: list builds per step once the water moves (the skin's rule makes
+// this independent of the resolution: skin and time step both scale with h), and the phase split.
+int child_flow(const std::vector<std::string>& args) {
+  const Options o = parse(args);
+  const Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), o.threads);
+  sim.reset_phase_times();
+  const auto b0 = sim.neighbor_list_builds();
+  const auto t0 = clk::now();
+  while (sim.time() < o.end && sim.step()) {}
+  const double wall = since(t0), ns = static_cast<double>(sim.steps());
+  emit("particles", static_cast<double>(sim.particles().size()));
+  emit("fluid", static_cast<double>(sim.fluid_count()));
+  emit("steps", ns);
+  emit("sim_time_s", sim.time());
+  emit("builds", static_cast<double>(sim.neighbor_list_builds() - b0));
+  emit("step_s", wall / ns);
+  const auto& ph = sim.phase_times();
+  emit("ph_neighbors", ph.neighbors / ns);
+  emit("ph_density", ph.density / ns);
+  emit("ph_forces", ph.forces / ns);
+  emit("ph_integration", (ph.step - ph.neighbors - ph.density - ph.forces - ph.viscous) / ns);
+  emit("mean_neighbors", sim.mean_neighbors());
+  return sim.diagnostic() ? 1 : 0;
+}
+
+}  // namespace snowsph::cli::bench

@@ -1,0 +1,152 @@
+// The floor of `snowsph bench`: what this machine can do at best (a STREAM triad for memory bandwidth, chains
+// of independent FMAs for the flop rate, 1 and 2 threads) and how much work one particle-step of our force
+// evaluation is (flops and bytes, counted from the loops of solver/src/simulation.cpp). The lower bound on
+// the time of a particle-step is max(flops / peak flop rate, bytes / bandwidth); docs/performance.md
+// explains the count.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#if defined(__AVX512F__) || defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
+#include "bench.hpp"
+#include "cli.hpp"
+
+namespace snowsph::cli::bench {
+
+OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_entries, double fluid,
+                 double wall) {
+  // Flops per directed pair within 2h and evaluation, inviscid water without density diffusion (the dam
+  // break's configuration), an FMA counted as 2, sqrt and division as 1 each:
+  //  pass 1 (continuity): d = xi - xj 3, r2 5, sqrt 1, F(r) 6 (R = r/h 1; 7/8 of the pairs lie in the outer
+  //    shell 1 <= R < 2 with 5 more, 1/8 inside with 3 more), grad W = F d 3, vij 3, drho += m vij.gradW 7 = 28;
+  //  pass 2 (momentum, fluid i only): d, r2, sqrt, F, grad W 18, pair mean density 2, vij and v.r 8, the
+  //    viscosity term for approaching pairs 8 (half the pairs: 4), a -= m (Pi/rho2 + Pj/rho2 + Pi_ij) grad W 9 = 41.
+  constexpr double kPass1 = 28, kPass2 = 41;
+  // Per particle and step: fluid 91 (equation of state 9 per evaluation, the passes' epilogues 5, the time
+  // step's norms 12, predictor 14, corrector 28, check 1, list-age check 8); wall 28 (EOS, epilogue, density).
+  constexpr double kFluid = 91, kWall = 28;
+  OpCount c;
+  c.flops = 2 * (kPass1 + kPass2) * (pairs_ff + pairs_fw) + 2 * kPass1 * pairs_wf + kFluid * fluid + kWall * wall;
+  // Bytes streamed per step, counting each array a loop touches once per loop (a neighbour's data is reused
+  // from cache: particles are stored in cell order) and writes once (no write-allocate):
+  //  the list: 4 B per entry (with the skin) and 4 B offset, read by pass 1 and 2 of both evaluations for a
+  //    fluid particle (4 reads), by pass 1 of both for a wall particle (2 reads); list_entries is the total of
+  //    both, split here in proportion to the entries that are fluid-owned (pairs_ff + pairs_fw);
+  //  per fluid particle 898 B: EOS 37 x 2, pass 1 61 x 2, pass 2 93 x 2, time step 52, predictor 205,
+  //    corrector 149, list-age check 49, state check 61; per wall particle 430 B likewise.
+  const double owned_f = pairs_ff + pairs_fw, all = owned_f + pairs_wf;
+  const double share_f = all > 0 ? owned_f / all : 1;
+  c.bytes = 4 * 4 * (list_entries * share_f + fluid) + 2 * 4 * (list_entries * (1 - share_f) + wall) +
+            898 * fluid + 430 * wall;
+  return c;
+}
+
+namespace {
+
+using clk = std::chrono::steady_clock;
+constexpr int kChains = 16;  // independent FMA chains: more than latency (4) x units (2) on current x86
+
+// Flops per second of kChains independent chains acc = acc * a + b, vector width of the build (AVX-512 here).
+double fma_vector_rate(long iters) {
+  const auto t0 = clk::now();
+  double sum = 0;
+#if defined(__AVX512F__)
+  __m512d acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = _mm512_set1_pd(1.0 + 1e-3 * c);
+  const __m512d a = _mm512_set1_pd(0.999999999), b = _mm512_set1_pd(1e-9);
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = _mm512_fmadd_pd(acc[c], a, b);
+  alignas(64) double out[8];
+  for (int c = 0; c < kChains; ++c) {
+    _mm512_store_pd(out, acc[c]);
+    for (double x : out) sum += x;
+  }
+  constexpr int lanes = 8;
+#elif defined(__AVX2__) && defined(__FMA__)
+  __m256d acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = _mm256_set1_pd(1.0 + 1e-3 * c);
+  const __m256d a = _mm256_set1_pd(0.999999999), b = _mm256_set1_pd(1e-9);
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = _mm256_fmadd_pd(acc[c], a, b);
+  alignas(32) double out[4];
+  for (int c = 0; c < kChains; ++c) { _mm256_store_pd(out, acc[c]); sum += out[0] + out[1] + out[2] + out[3]; }
+  constexpr int lanes = 4;
+#else
+  double acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = 1.0 + 1e-3 * c;
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = std::fma(acc[c], 0.999999999, 1e-9);
+  for (int c = 0; c < kChains; ++c) sum += acc[c];
+  constexpr int lanes = 1;
+#endif
+  const double s = std::chrono::duration<double>(clk::now() - t0).count();
+  if (sum == 42.0) std::puts("");  // keeps the chains alive
+  return 2.0 * lanes * kChains * static_cast<double>(iters) / s;
+}
+
+// The same chains one double at a time (what the solver's pair loops, which are not vectorised, can reach).
+__attribute__((optimize("no-tree-vectorize"))) double fma_scalar_rate(long iters) {
+  const auto t0 = clk::now();
+  double acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = 1.0 + 1e-3 * c;
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = std::fma(acc[c], 0.999999999, 1e-9);
+  double sum = 0;
+  for (int c = 0; c < kChains; ++c) sum += acc[c];
+  const double s = std::chrono::duration<double>(clk::now() - t0).count();
+  if (sum == 42.0) std::puts("");
+  return 2.0 * kChains * static_cast<double>(iters) / s;
+}
+
+// Runs f on every thread at once and returns the sum of their rates; best of `reps`.
+template <class F>
+double all_threads(int threads, int reps, F f) {
+  double best = 0;
+  for (int r = 0; r < reps; ++r) {
+    double total = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+    total += f();
+    best = std::max(best, total);
+  }
+  return best;
+}
+
+}  // namespace
+
+int child_floor(const std::vector<std::string>& args) {
+  int threads = 1;
+  long n = 1L << 23;  // 8 Mi doubles = 64 MiB per array, far beyond the caches
+  for (std::size_t k = 0; k + 1 < args.size(); k += 2) {
+    if (args[k] == "--threads") threads = int_option("--threads", args[k + 1], 1, 1024);
+    else if (args[k] == "--elements") n = int_option("--elements", args[k + 1], 1000, 1 << 28);
+  }
+  // STREAM triad a = b + s c, first touch by the same static schedule as the timed loop. Bytes counted as
+  // STREAM does (24 per element: two reads, one write; the write-allocate read is not counted).
+  std::unique_ptr<double[]> a(new double[n]), b(new double[n]), c(new double[n]);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long i = 0; i < n; ++i) { a[i] = 0; b[i] = 1; c[i] = 2; }
+  std::vector<double> rates;
+  for (int r = 0; r < 12; ++r) {
+    const double s = 1.0 + 1e-6 * r;
+    const auto t0 = clk::now();
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (long i = 0; i < n; ++i) a[i] = b[i] + s * c[i];
+    rates.push_back(24.0 * static_cast<double>(n) / std::chrono::duration<double>(clk::now() - t0).count());
+  }
+  if (a[n / 2] < 0) std::puts("");
+  emit("triad_best_Bps", *std::max_element(rates.begin() + 2, rates.end()));
+  emit("triad_median_Bps", median(std::vector<double>(rates.begin() + 2, rates.end())));
+  const long iters = 20'000'000;  // about 0.1 s per thread at 100 GFLOP/s
+  emit("fma_vector_flops", all_threads(threads, 5, [&] { return fma_vector_rate(iters); }));
+  emit("fma_scalar_flops", all_threads(threads, 5, [&] { return fma_scalar_rate(iters / 4); }));
+  return 0;
+}
+
+}  // namespace snowsph::cli::bench
