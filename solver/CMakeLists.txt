@@ -12,6 +12,7 @@ add_library(snowsph_core STATIC
   src/flume.cpp
   src/avalanche.cpp
   src/snapshot_writer.cpp
+  src/stability_monitor.cpp
 )
 target_include_directories(snowsph_core PUBLIC include)
 target_link_libraries(snowsph_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)

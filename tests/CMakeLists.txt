@@ -15,6 +15,7 @@ add_executable(test_solver
   solver/test_map_outputs.cpp
   solver/test_snapshots.cpp
   solver/test_kato.cpp
+  solver/test_stability.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 # test_snapshots.cpp reopens snapshots.h5 with the HDF5 C API.

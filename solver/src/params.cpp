@@ -125,7 +125,8 @@ const ParamSpec kParams[] = {
   {"/flume", T::Object, "", "null", 0, 0, false, nullptr, nullptr,
    "The Kato et al. (2012) avalanche flume, 3-D only (docs/kato.md): slope, fillet, run-out, release cube, obstacle. "
    "It makes the snow block, the walls and the domain, so fluid_blocks, walls and domain are then not given."},
-  {"/flume/slope_angle_deg", T::Number, "deg", "45", 0, 89, true, nullptr, nullptr, "Slope inclination."},
+  {"/flume/slope_angle_deg", T::Number, "deg", "45", 0, 89, false, nullptr, nullptr,
+   "Slope inclination; 0 is a flat flume, 90 is refused (the surface must be a function of plan x)."},
   {"/flume/slope_length", T::Number, "m", "3.6", 0, 100, true, nullptr, nullptr,
    "Length of the inclined part along the slope, to the (unfilleted) corner: four 0.9 m panels."},
   {"/flume/runout_length", T::Number, "m", "1.8", 0, 100, true, nullptr, nullptr,

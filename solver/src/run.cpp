@@ -1,6 +1,7 @@
 #include "snowsph/run.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -70,10 +71,15 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
     h5 = std::make_unique<SnapshotWriter>(opt.out_dir / "snapshots.h5", opt.scene_json, scene.solver.dim);
   std::optional<AvalancheMonitor> avalanche;
   if (scene.flume) avalanche.emplace(*scene.flume, scene.solver);
+  // Watches every series sample: Mach number, density ratio near its bounds, energy growth (warnings only;
+  // Simulation::check is what stops a run).
+  StabilityMonitor monitor(scene.solver);
   auto row = [&] {
     NamedValues r = series_row(sim, scene.metrics);
     if (avalanche)
       for (auto& kv : avalanche->sample(sim)) r.push_back(std::move(kv));
+    monitor.sample(sim);
+    for (auto& kv : monitor.columns()) r.push_back(std::move(kv));
     return r;
   };
 
@@ -92,14 +98,17 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   double next_row = 0, next_frame = 0, next_progress = 0;
   // Tolerance so that an output time hit to rounding is not skipped.
   const double eps = 1e-9 * std::max(1.0, rc.end_time);
+  // The next output time: the first multiple of the interval after t (computed, not stepped to: adding a tiny
+  // interval one at a time could take for ever, or stop moving below the rounding of t).
+  auto after = [&](double interval) { return (std::floor((sim.time() + eps) / interval) + 1.0) * interval; };
   auto outputs = [&] {
     if (sim.time() + eps >= next_row) {
       res.series.push_back(row());
-      while (next_row <= sim.time() + eps) next_row += rc.output_interval;
+      next_row = after(rc.output_interval);
     }
     if (frames && sim.time() + eps >= next_frame) {
       write_frame();
-      while (next_frame <= sim.time() + eps) next_frame += rc.frame_interval;
+      next_frame = after(rc.frame_interval);
     }
   };
   auto progress = [&](bool force) {
@@ -150,6 +159,8 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   res.viscous = sim.viscous_solve_stats();
   res.lost_particles = sim.lost_count();
   res.lost_mass = sim.lost_mass();
+  res.warnings = monitor.warnings();
+  res.stability = monitor.stats();
   if (avalanche) res.avalanche = avalanche->finish(sim, res.initial_mass, res.boundary_particles);
   if (write) write_series_csv(opt.out_dir / "series.csv", res.series);
   if (write && res.avalanche) write_avalanche_files(opt.out_dir, *scene.flume, *res.avalanche);

@@ -1,5 +1,6 @@
 #include "snowsph/scene_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -259,8 +260,39 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   if (f.release_size.y > f.width)
     r.fail(b + "/release/size/1", r.at(b + "/release/size"), "release block wider than the flume");
 
-  // Snow block, walls, domain.
+  // The release block must not start inside the flume or an obstacle: snow particles below the surface sit
+  // behind the wall rows, and deeper than 2h they feel no wall at all and fall through it (docs/stability.md).
+  // The block's bottom face is horizontal and the surface only falls downslope, so over the part of the block
+  // that lies above the flume the surface is highest at its upslope end.
   const auto box = f.release_box();
+  const double xa = std::max(box[0].x, 0.0), xb = std::min(box[1].x, f.profile.end_x());
+  if (xa < xb && box[0].z < f.profile.surface_z(xa) - 1e-9) {
+    const double need = f.release_height + f.profile.surface_z(xa) - box[0].z;
+    r.fail(b + "/release/height", r.at(b + "/release/height"),
+           "release block intersects the slope: its bottom face (z = " + std::to_string(box[0].z) + " m) lies " +
+               std::to_string(f.profile.surface_z(xa) - box[0].z) + " m below the surface at x = " +
+               std::to_string(xa) + " m; with this slope, size and upslope_edge the height must be at least " +
+               std::to_string(need) + " m");
+  }
+  auto overlaps_block = [&](double x0, double x1, double y0, double y1, double top) {
+    return x0 < box[1].x && box[0].x < x1 && y0 < box[1].y && box[0].y < y1 && box[0].z < top;
+  };
+  for (const auto& st : f.stakes())
+    if (overlaps_block(st.x - st.radius, st.x + st.radius, st.y - st.radius, st.y + st.radius, st.height)) {
+      r.fail(b + "/release/upslope_edge", r.at(b + "/release/upslope_edge"),
+             "release block intersects a stake of the obstacle (at x = " + std::to_string(st.x) + " m)");
+      break;
+    }
+  for (const auto& wb : f.wall_boxes())
+    if (overlaps_block(wb[0].x, wb[1].x, wb[0].y, wb[1].y, wb[1].z)) {
+      r.fail(b + "/release/upslope_edge", r.at(b + "/release/upslope_edge"),
+             "release block intersects the obstacle wall (x = " + std::to_string(wb[0].x) + " to " +
+                 std::to_string(wb[1].x) + " m)");
+      break;
+    }
+  if (!r.errors.empty()) return;
+
+  // Snow block, walls, domain.
   FluidBlock blk;
   blk.box = {box[0], box[1]};
   blk.hydrostatic = false;  // released in free fall: no pressure yet
@@ -294,6 +326,53 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
               Vec3{f.profile.end_x() + 1.5, 0.5 * f.width + 0.6, top + 0.5}};
   c.loss = f.loss_rule();
   s.flume = f;
+}
+
+// Degenerate fluid blocks, rejected before any particle is made (docs/stability.md): a block too small to get
+// a particle, blocks that overlap (their particles would coincide: at one point SPH has no pressure gradient,
+// and every pair of them is a neighbour pair), and blocks that start inside a solid box or across a tank wall.
+void check_blocks(Reader& r, const Scene& s) {
+  const SolverConfig& c = s.solver;
+  const int dim = c.dim;
+  const auto& blocks = s.geometry.blocks;
+  auto name = [](std::size_t i) { return "/fluid_blocks/" + std::to_string(i); };
+  auto overlap = [dim](const Box& a, const Box& b, double tol) {
+    for (int k = 0; k < dim; ++k)
+      if (!(a.min[k] < b.max[k] - tol && b.min[k] < a.max[k] - tol)) return false;
+    return true;
+  };
+  const double tol = 1e-9 * c.dx;
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    const Box& B = blocks[i].box;
+    bool valid = true;
+    for (int a = 0; a < dim; ++a) valid = valid && B.max[a] > B.min[a];
+    if (!valid) continue;  // already reported by check_box
+    for (int a = 0; a < dim; ++a)
+      if (std::lround((B.max[a] - B.min[a]) / c.dx) < 1) {
+        r.fail(name(i) + "/max/" + std::to_string(a), r.at(name(i) + "/max/" + std::to_string(a)),
+               "block makes no particles: it is " + std::to_string(B.max[a] - B.min[a]) + " m along axis " +
+                   std::to_string(a) + ", less than dx/2 = " + std::to_string(0.5 * c.dx) + " m");
+        break;
+      }
+    for (std::size_t j = 0; j < i; ++j)
+      if (overlap(B, blocks[j].box, tol))
+        r.fail(name(i), nullptr, "overlaps " + name(j) + ": the two blocks' particles would coincide or sit closer than dx");
+    for (std::size_t w = 0; w < s.geometry.walls.size(); ++w) {
+      const Wall& W = s.geometry.walls[w];
+      const std::string wn = "/walls/" + std::to_string(w);
+      if (W.type == WallType::SolidBox && overlap(B, W.box, tol))
+        r.fail(name(i), nullptr, "starts inside the solid box " + wn);
+      if (W.type == WallType::Tank && overlap(B, W.box, tol)) {
+        // Inside on every side that has a wall (an open top lets the block stand above it).
+        bool inside = true;
+        for (int a = 0; a < dim; ++a) {
+          inside = inside && B.min[a] >= W.box.min[a] - tol;
+          if (!(a == dim - 1 && W.open_top)) inside = inside && B.max[a] <= W.box.max[a] + tol;
+        }
+        if (!inside) r.fail(name(i), nullptr, "crosses a wall of the tank " + wn + " (particles would start in the wall)");
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -443,6 +522,8 @@ SceneLoad parse_scene(const json& doc) {
     auto& f = s.metrics.front;
     f.enabled = true;
     f.axis = static_cast<int>(r.number("/metrics/front/axis"));
+  if (!has_flume) check_blocks(r, s);
+
     f.origin = r.number("/metrics/front/origin");
     f.scale = r.number("/metrics/front/scale", 1);
   }
@@ -479,6 +560,14 @@ SceneLoad parse_scene(const json& doc) {
 
   out.violations = std::move(r.errors);
   out.warnings = std::move(warnings);
+    // Every row and frame is kept or written: bound their number (memory, disk, and no run that only writes).
+    if (s.run.end_time / s.run.output_interval > 1e6)
+      r.fail("/output/interval", r.at("/output/interval"),
+             "end_time / interval = " + std::to_string(s.run.end_time / s.run.output_interval) + " rows, more than 1e6");
+    if (s.run.frame_interval > 0 && s.run.end_time / s.run.frame_interval > 1e5)
+      r.fail("/output/frame_interval", r.at("/output/frame_interval"),
+             "end_time / frame_interval = " + std::to_string(s.run.end_time / s.run.frame_interval) +
+                 " frames, more than 1e5");
   out.normalised = std::move(r.norm);
   if (out.violations.empty()) out.scene = std::move(s);
   return out;

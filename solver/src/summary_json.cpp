@@ -69,6 +69,17 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
             {"message", r.diagnostic->message()}};
   else if (!r.limit_message.empty())
     diag = {{"message", r.limit_message}};
+  // The stability monitor's warnings (stability_monitor.hpp, docs/stability.md) and its extremes.
+  json warnings = json::array();
+  for (const auto& w : r.warnings)
+    warnings.push_back({{"quantity", w.quantity}, {"time_s", w.time}, {"step", w.step}, {"value", w.value},
+                        {"limit", w.limit}, {"message", w.message}, {"samples", w.samples},
+                        {"worst_value", w.worst_value}, {"worst_time_s", w.worst_time}});
+  const StabilityStats& st = r.stability;
+  const json stability = {{"samples", st.samples}, {"max_mach", st.max_mach},
+                          {"density_ratio_min", st.density_ratio_min}, {"density_ratio_max", st.density_ratio_max},
+                          {"max_kinetic_energy_J", st.max_kinetic_energy}, {"energy_change_J", st.energy_change},
+                          {"max_energy_growth_J", st.max_energy_growth}, {"energy_scale_J", st.energy_scale}};
   const double mean_dt = r.steps > 0 ? r.dt.sum / static_cast<double>(r.steps) : 0.0;
   const double fluid_rate = r.wall_seconds > 0 ? r.fluid_particles * static_cast<double>(r.steps) / r.wall_seconds : 0;
   return {
@@ -76,6 +87,8 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
       {"dimension", c.dim},
       {"status", to_string(r.status)},
       {"diagnostic", diag},
+      {"warnings", warnings},
+      {"stability", stability},
       {"particles", {{"fluid", r.fluid_particles}, {"boundary", r.boundary_particles}}},
       {"steps", r.steps},
       {"simulated_time_s", r.sim_time},

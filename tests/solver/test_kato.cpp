@@ -108,13 +108,15 @@ TEST(KatoFlume, BadFlumeFieldsAreNamed) {
   EXPECT_TRUE(ptrs.count("/domain"));
 }
 
-// The snow lands on the slope at once (release 2 cm above it) and flows for 0.2 s, the same with and without
+// The snow lands on the slope almost at once (its upslope bottom edge 1 cm above it: 0.16 m above the slope
+// below the block's centre; lower, the block would start inside the slope, which the scene check refuses)
+// and flows until 0.2 s, the same with and without
 // skipping unreached boundary particles. dx = 0.04 m and a shorter, narrower flume keep it quick (snow at
 // rest on the slope is the implicit solve's dearest case).
 TEST(KatoFlume, BoundarySkippingDoesNotChangeResults) {
   const json patch = {{"end_time", 0.2}, {"resolution", {{"dx", 0.04}}}, {"output", {{"frame_interval", 0}}},
                       {"flume", {{"slope_length", 1.2}, {"runout_length", 0.6}, {"width", 0.6},
-                                 {"release", {{"height", 0.02}}}}}};
+                                 {"release", {{"height", 0.16}}}}}};
   Scene with = load_scene("kato-a-preview.json", patch);
   json p2 = patch;
   p2["boundary"] = {{"skip_unreached", false}};

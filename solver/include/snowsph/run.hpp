@@ -13,6 +13,7 @@
 #include "snowsph/metrics.hpp"
 #include "snowsph/scene.hpp"
 #include "snowsph/simulation.hpp"
+#include "snowsph/stability_monitor.hpp"
 
 namespace snowsph {
 
@@ -66,6 +67,8 @@ struct RunResult {
   std::optional<AvalancheResult> avalanche;  // flume scenes
   std::size_t lost_particles = 0;   // removed by the loss rule
   double lost_mass = 0;             // kg
+  std::vector<StabilityWarning> warnings;  // raised by the stability monitor (stability_monitor.hpp)
+  StabilityStats stability;                // its extremes over the output samples
 };
 
 RunResult run_scene(const Scene& scene, const RunOptions& opt);
