@@ -9,6 +9,9 @@ add_library(snowsph_service STATIC
   openapi.cpp
   worker_pool.cpp
   http_server.cpp
+  study_spec.cpp
+  study.cpp
+  study_plot.cpp
 )
 target_include_directories(snowsph_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(snowsph_service PUBLIC snowsph_io snowsph_store PkgConfig::HTTPLIB)
@@ -20,6 +23,7 @@ add_executable(snowsph
   bench_cases.cpp
   bench_floor.cpp
   serve.cpp
+  cli_study.cpp
 )
 target_link_libraries(snowsph PRIVATE snowsph_io snowsph_service)
 target_compile_definitions(snowsph PRIVATE SNOWSPH_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"

@@ -11,6 +11,7 @@ int cmd_check(const std::vector<std::string>& args);
 int cmd_params(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 int cmd_serve(const std::vector<std::string>& args);  // serve.cpp: the HTTP job service
+int cmd_study(const std::vector<std::string>& args);  // cli_study.cpp: work-precision studies and sweeps
 
 // Parses "--threads N" style options; throws UsageError on a bad value.
 struct UsageError : std::runtime_error { using std::runtime_error::runtime_error; };

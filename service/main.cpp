@@ -11,6 +11,8 @@ const char* kUsage =
     "usage: snowsph <command> [options]\n"
     "  run SCENE.json --out DIR [--threads N] [--no-frames]   run a scene, write summary/series/frames\n"
     "  check SCENE.json                                       validate a scene and describe it\n"
+    "  study STUDY.json --out DIR [--threads N] [--only CASE,...] [--fresh]\n"
+    "                                                         resolution ladders and sweeps (docs/studies.md)\n"
     "  params [--markdown]                                    list every scene parameter\n"
     "  bench [--sizes N,...] [--sections floor,flow,dambreak,case,kato] [--kato-steps N]\n"
     "        | bench --scene SCENE.json --end T [--threads N]  performance figures (docs/performance.md)\n"
@@ -29,6 +31,7 @@ int main(int argc, char** argv) {
     if (cmd == "params") return snowsph::cli::cmd_params(args);
     if (cmd == "bench") return snowsph::cli::cmd_bench(args);
     if (cmd == "serve") return snowsph::cli::cmd_serve(args);
+    if (cmd == "study") return snowsph::cli::cmd_study(args);
     if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::cout << kUsage; return 0; }
     std::cerr << "snowsph: unknown command '" << cmd << "'\n" << kUsage;
     return 2;

@@ -28,5 +28,6 @@ add_library(snowsph_io STATIC
   src/summary_json.cpp
   src/map_outputs.cpp
   src/run.cpp
+  src/verification.cpp
 )
 target_link_libraries(snowsph_io PUBLIC snowsph_core nlohmann_json::nlohmann_json)

@@ -15,6 +15,7 @@ add_executable(test_solver
   solver/test_map_outputs.cpp
   solver/test_snapshots.cpp
   solver/test_kato.cpp
+  solver/test_verification.cpp
   solver/test_stability.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
@@ -48,6 +49,7 @@ add_executable(test_service
   service/test_errors.cpp
   service/test_jobs.cpp
   service/test_process.cpp
+  service/test_study.cpp
 )
 target_link_libraries(test_service PRIVATE snowsph_service GTest::gtest_main)
 # The tests set only the ServiceOptions fields they need ({.workers = 2}).

@@ -1,0 +1,587 @@
+// Running a study: scenes resolved from the case, variant and ladder value; each run a child process
+// (`snowsph run`); error norms from the run's outputs (verification.hpp); observed orders (convergence.hpp);
+// the outputs study.csv / study.json / study.md / work-precision.svg (docs/studies.md).
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <fcntl.h>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "snowsph/convergence.hpp"
+#include "snowsph/scene_json.hpp"
+#include "snowsph/snapshot_writer.hpp"
+#include "snowsph/summary_json.hpp"
+#include "snowsph/verification.hpp"
+#include "study.hpp"
+
+namespace snowsph::study {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+// ---- one run ------------------------------------------------------------------------------------------
+
+struct Row {
+  std::string case_name, variant;
+  int level = 0;
+  std::string ladder_key;
+  json ladder_value;
+  std::optional<double> dx;               // m, the scene's spacing
+  std::string outcome;                    // completed | rejected | unstable | limit_reached | cancelled | crashed | hang-killed
+  std::string message;                    // rejection text, diagnostic, cap, signal
+  std::optional<double> fluid, boundary, boundary_active_mean;
+  std::optional<double> steps, sim_time, end_time, run_wall;
+  double wall = 0, cpu = 0, peak_rss_mib = 0;  // the child process: wall (parent clock), user+sys CPU, max RSS
+  int exit_code = -1;
+  std::string dir;                        // relative to the study's out dir
+  bool reused = false;                    // resumed from an earlier invocation
+  // errors
+  std::string error_name;
+  std::optional<double> error;
+  std::string error_note;
+  std::optional<double> order;            // observed order vs the previous level
+  std::optional<double> runout, stop_time, front_rms_diff;
+};
+
+json opt_json(const std::optional<double>& v) { return v && std::isfinite(*v) ? json(*v) : json(nullptr); }
+std::optional<double> opt_num(const json& j, const json::json_pointer& p) {
+  if (!j.contains(p) || !j[p].is_number()) return std::nullopt;
+  return j[p].get<double>();
+}
+
+json row_json(const Row& r) {
+  return {{"case", r.case_name}, {"variant", r.variant}, {"level", r.level}, {"ladder_key", r.ladder_key},
+          {"ladder_value", r.ladder_value}, {"dx_m", opt_json(r.dx)}, {"outcome", r.outcome}, {"message", r.message},
+          {"particles", {{"fluid", opt_json(r.fluid)}, {"boundary", opt_json(r.boundary)},
+                         {"boundary_active_mean", opt_json(r.boundary_active_mean)}}},
+          {"steps", opt_json(r.steps)}, {"simulated_time_s", opt_json(r.sim_time)}, {"end_time_s", opt_json(r.end_time)},
+          {"wall_seconds", r.wall}, {"run_wall_seconds", opt_json(r.run_wall)}, {"cpu_seconds", r.cpu},
+          {"peak_rss_MiB", r.peak_rss_mib}, {"exit_code", r.exit_code}, {"dir", r.dir}, {"reused", r.reused},
+          {"error_name", r.error_name}, {"error", opt_json(r.error)}, {"error_note", r.error_note},
+          {"order_p", opt_json(r.order)}, {"runout_m", opt_json(r.runout)}, {"stop_time_s", opt_json(r.stop_time)},
+          {"front_rms_diff_m", opt_json(r.front_rms_diff)}};
+}
+
+// The measured part of a row, kept in the run's folder as run.json for resuming.
+void load_measured(Row& r, const json& j) {
+  r.outcome = j.value("outcome", "crashed");
+  r.message = j.value("message", "");
+  r.wall = j.value("wall_seconds", 0.0);
+  r.cpu = j.value("cpu_seconds", 0.0);
+  r.peak_rss_mib = j.value("peak_rss_MiB", 0.0);
+  r.exit_code = j.value("exit_code", -1);
+}
+
+std::string value_label(const json& v) {
+  if (v.is_null()) return "run";
+  std::string s;
+  if (v.is_number()) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v.get<double>());
+    s = b;
+  } else if (v.is_string()) s = v.get<std::string>();
+  else s = v.dump();
+  std::string out;
+  for (char c : s) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_') ? c : '_';
+  return out.substr(0, 40);
+}
+
+std::string tail_of(const fs::path& file, std::size_t n) {
+  std::ifstream f(file);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string s = ss.str();
+  if (s.size() > n) s = "..." + s.substr(s.size() - n);
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  for (char& c : s) if (c == '\n') c = ' ';
+  return s;
+}
+
+// fork/exec `snowsph run`, wait with wait4 for its CPU time and peak RSS, SIGKILL it after kill_after s.
+void run_child(const fs::path& exe, const fs::path& dir, int threads, bool frames, double kill_after, Row& r,
+               const std::atomic<bool>* cancel) {
+  std::vector<std::string> args{exe.string(), "run", (dir / "scene.json").string(), "--out", dir.string(),
+                                "--threads", std::to_string(threads)};
+  if (!frames) args.push_back("--no-frames");
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string log = (dir / "run.log").string();
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) { dup2(fd, 1); dup2(fd, 2); close(fd); }
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  rusage ru{};
+  bool killed = false;
+  for (;;) {
+    const pid_t w = wait4(pid, &status, WNOHANG, &ru);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) throw std::runtime_error(std::string("wait4: ") + std::strerror(errno));
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!killed && el > kill_after) {
+      kill(pid, SIGKILL);
+      killed = true;
+    }
+    (void)cancel;  // Ctrl-C reaches the child too (same process group): it stops as cancelled by itself
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu = ru.ru_utime.tv_sec + 1e-6 * ru.ru_utime.tv_usec + ru.ru_stime.tv_sec + 1e-6 * ru.ru_stime.tv_usec;
+  r.peak_rss_mib = ru.ru_maxrss / 1024.0;  // Linux: KiB
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+  const fs::path summary = dir / "summary.json";
+  if (killed) {
+    char m[160];
+    std::snprintf(m, sizeof m, "killed by the study after %.0f s (its own wall-clock cap did not stop it)", kill_after);
+    r.outcome = "hang-killed";
+    r.message = m;
+  } else if (WIFSIGNALED(status)) {
+    r.outcome = "crashed";
+    r.message = std::string("signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) +
+                "); log: " + tail_of(log, 300);
+  } else if (r.exit_code == 2) {
+    r.outcome = "rejected";
+    r.message = tail_of(log, 600);
+  } else if (!fs::exists(summary)) {
+    r.outcome = "crashed";
+    r.message = "exit " + std::to_string(r.exit_code) + " without summary.json; log: " + tail_of(log, 300);
+  } else {
+    const json s = json::parse(std::ifstream(summary));
+    r.outcome = s.value("status", "crashed");
+    if (s.contains("diagnostic") && s["diagnostic"].is_object()) r.message = s["diagnostic"].value("message", "");
+  }
+}
+
+// The run's figures from its summary.json.
+void read_summary(const fs::path& dir, Row& r) {
+  std::ifstream f(dir / "summary.json");
+  if (!f) return;
+  json s;
+  try { s = json::parse(f); } catch (const json::exception&) { return; }
+  using P = json::json_pointer;
+  r.fluid = opt_num(s, P("/particles/fluid"));
+  r.boundary = opt_num(s, P("/particles/boundary"));
+  r.boundary_active_mean = opt_num(s, P("/avalanche/boundary/active_mean"));
+  r.steps = opt_num(s, P("/steps"));
+  r.sim_time = opt_num(s, P("/simulated_time_s"));
+  r.end_time = opt_num(s, P("/end_time_s"));
+  r.run_wall = opt_num(s, P("/wall_seconds"));
+  r.runout = opt_num(s, P("/avalanche/runout_m"));
+  r.stop_time = opt_num(s, P("/avalanche/stop_time_s"));
+}
+
+bool needs_snapshots(ErrorKind k) {
+  return k == ErrorKind::StillWaterPressure || k == ErrorKind::PoiseuilleNewtonian || k == ErrorKind::PoiseuilleBingham;
+}
+
+void apply(json& doc, const json& set) {
+  for (auto it = set.begin(); it != set.end(); ++it) doc[json::json_pointer(it.key())] = it.value();
+}
+
+void apply_limits(json& doc, const Limits& l) {
+  if (l.max_wall_seconds) doc[json::json_pointer("/limits/max_wall_seconds")] = *l.max_wall_seconds;
+  if (l.max_steps) doc[json::json_pointer("/limits/max_steps")] = *l.max_steps;
+}
+
+// ---- errors ---------------------------------------------------------------------------------------------
+
+const char* error_name(ErrorKind k) {
+  switch (k) {
+    case ErrorKind::StillWaterPressure: return "pressure_rel_L2";
+    case ErrorKind::PoiseuilleNewtonian:
+    case ErrorKind::PoiseuilleBingham: return "velocity_rel_L2";
+    case ErrorKind::DambreakMartinMoyce: return "front_Z_RMS";
+    case ErrorKind::AvalancheSelfConvergence: return "runout_rel_diff_vs_finest";
+    case ErrorKind::None: return "";
+  }
+  return "";
+}
+
+// Error of one completed run against an analytic or experimental reference.
+ErrorValue reference_error(const Case& c, const Scene& scene, const fs::path& dir) {
+  if (c.error == ErrorKind::DambreakMartinMoyce)
+    return dambreak_front_error(scene, read_csv_columns(dir / "series.csv"), read_reference_table(c.reference));
+  const fs::path h5 = dir / "snapshots.h5";
+  if (!fs::exists(h5)) return {std::nullopt, "no snapshots.h5"};
+  const std::size_t n = count_snapshot_frames(h5);
+  if (n == 0) return {std::nullopt, "snapshots.h5 has no frame"};
+  const SnapshotFrame f = read_snapshot_frame(h5, n - 1);
+  switch (c.error) {
+    case ErrorKind::StillWaterPressure: return still_water_pressure_error(scene, f);
+    case ErrorKind::PoiseuilleNewtonian: return poiseuille_newtonian_error(scene, f);
+    case ErrorKind::PoiseuilleBingham: return poiseuille_bingham_error(scene, f);
+    default: return {std::nullopt, "no reference error for this kind"};
+  }
+}
+
+// The errors and orders of one (case, variant) ladder, rows in ladder order.
+json evaluate(const Case& c, std::vector<Row*>& rows, const std::vector<std::optional<Scene>>& scenes,
+              const fs::path& out) {
+  json conv = {{"case", c.name}, {"variant", rows.empty() ? "" : rows[0]->variant}, {"error_kind", to_string(c.error)}};
+  if (c.error == ErrorKind::None) return conv;
+  for (Row* r : rows) r->error_name = error_name(c.error);
+  if (c.error != ErrorKind::AvalancheSelfConvergence) {
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      Row& r = *rows[k];
+      if (r.outcome != "completed") { r.error_note = "run did not complete"; continue; }
+      try {
+        const ErrorValue e = reference_error(c, *scenes[k], out / r.dir);
+        r.error = e.value;
+        r.error_note = e.reason;
+      } catch (const std::exception& e) {
+        r.error_note = std::string("error not computed: ") + e.what();
+      }
+    }
+    json pairs = json::array();
+    for (std::size_t k = 1; k < rows.size(); ++k) {
+      const Row& a = *rows[k - 1];
+      Row& b = *rows[k];
+      if (!a.error || !b.error || !a.dx || !b.dx) continue;
+      const OrderEstimate p = observed_order(*a.error, *b.error, *a.dx, *b.dx);
+      b.order = p.p;
+      pairs.push_back({{"dx_coarse_m", *a.dx}, {"dx_fine_m", *b.dx}, {"p", opt_json(p.p)}, {"reason", p.reason}});
+    }
+    conv["orders"] = pairs;
+    return conv;
+  }
+  // Self-convergence: every level against the finest completed one (no exact reference exists).
+  int finest = -1;
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    if (rows[k]->outcome == "completed" && rows[k]->runout) finest = static_cast<int>(k);
+  conv["reference"] = "finest level of the same study (self-convergence estimate, not an exact solution)";
+  if (finest < 0) { conv["note"] = "no level completed"; return conv; }
+  const Row& F = *rows[finest];
+  std::map<std::string, std::vector<double>> ffront;
+  try { ffront = read_csv_columns(out / F.dir / "front.csv"); } catch (const std::exception&) {}
+  conv["reference_dx_m"] = opt_json(F.dx);
+  conv["reference_runout_m"] = opt_json(F.runout);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    Row& r = *rows[k];
+    if (static_cast<int>(k) == finest) { r.error_note = "reference (finest level)"; continue; }
+    if (r.outcome != "completed" || !r.runout) { r.error_note = "run did not complete"; continue; }
+    if (static_cast<int>(k) > finest) { r.error_note = "finer than the reference level"; continue; }
+    r.error = std::abs(*r.runout - *F.runout) / std::abs(*F.runout);
+    try {
+      const auto front = read_csv_columns(out / r.dir / "front.csv");
+      r.front_rms_diff = series_rms_difference(front.at("t_s"), front.at("front_s_m"), ffront.at("t_s"), ffront.at("front_s_m"));
+    } catch (const std::exception&) {
+    }
+  }
+  // Three successive completed levels: observed order and Richardson run-out (convergence.hpp).
+  json triples = json::array();
+  for (std::size_t k = 2; k < rows.size(); ++k) {
+    const Row &a = *rows[k - 2], &b = *rows[k - 1];
+    Row& d = *rows[k];
+    if (!a.runout || !b.runout || !d.runout || !a.dx || !b.dx || !d.dx || a.outcome != "completed" ||
+        b.outcome != "completed" || d.outcome != "completed")
+      continue;
+    const OrderEstimate p = observed_order_three(*a.dx, *b.dx, *d.dx, *a.runout, *b.runout, *d.runout);
+    d.order = p.p;
+    const auto rinf = p.p ? richardson(*b.runout, *d.runout, *b.dx, *d.dx, *p.p) : std::nullopt;
+    triples.push_back({{"dx_m", {*a.dx, *b.dx, *d.dx}}, {"runout_m", {*a.runout, *b.runout, *d.runout}},
+                       {"p", opt_json(p.p)}, {"reason", p.reason}, {"richardson_runout_m", opt_json(rinf)}});
+  }
+  conv["orders"] = triples;
+  return conv;
+}
+
+// ---- outputs --------------------------------------------------------------------------------------------
+
+std::string fmt(const std::optional<double>& v, const char* f = "%.4g") {
+  if (!v || !std::isfinite(*v)) return "";
+  char b[48];
+  std::snprintf(b, sizeof b, f, *v);
+  return b;
+}
+std::string csv_quote(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string o = "\"";
+  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return o + "\"";
+}
+std::string md_cell(std::string s) {
+  for (std::size_t k = 0; (k = s.find('|', k)) != std::string::npos; k += 2) s.replace(k, 1, "\\|");
+  return s;
+}
+std::string value_text(const json& v) { return v.is_null() ? "" : v.is_string() ? v.get<std::string>() : v.dump(); }
+
+void write_text(const fs::path& file, const std::string& text) {
+  const fs::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream o(tmp);
+    o << text;
+    if (!o) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, file);
+}
+
+std::string loadavg() {
+  std::ifstream f("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  f >> a >> b >> c;
+  char s[64];
+  std::snprintf(s, sizeof s, "%.2f, %.2f, %.2f", a, b, c);
+  return s;
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return b;
+}
+
+void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>& rows, const json& conv,
+                   const json& machine, const fs::path& out) {
+  // study.csv
+  std::ostringstream csv;
+  csv << "case,variant,level,ladder_key,ladder_value,dx_m,outcome,message,fluid_particles,boundary_particles,"
+         "boundary_active_mean,steps,simulated_time_s,end_time_s,wall_seconds,cpu_seconds,peak_rss_MiB,"
+         "error_name,error,error_note,order_p,runout_m,stop_time_s,front_rms_diff_m,dir\n";
+  for (const Row& r : rows)
+    csv << r.case_name << "," << r.variant << "," << r.level << "," << r.ladder_key << ","
+        << csv_quote(value_text(r.ladder_value)) << "," << fmt(r.dx, "%.6g") << "," << r.outcome << ","
+        << csv_quote(r.message) << "," << fmt(r.fluid, "%.0f") << "," << fmt(r.boundary, "%.0f") << ","
+        << fmt(r.boundary_active_mean, "%.1f") << "," << fmt(r.steps, "%.0f") << "," << fmt(r.sim_time, "%.6g") << ","
+        << fmt(r.end_time, "%.6g") << "," << fmt(r.wall, "%.3f") << "," << fmt(r.cpu, "%.3f") << ","
+        << fmt(r.peak_rss_mib, "%.1f") << "," << r.error_name << "," << fmt(r.error, "%.6g") << ","
+        << csv_quote(r.error_note) << "," << fmt(r.order, "%.3f") << "," << fmt(r.runout, "%.5g") << ","
+        << fmt(r.stop_time, "%.4g") << "," << fmt(r.front_rms_diff, "%.4g") << "," << r.dir << "\n";
+  write_text(out / "study.csv", csv.str());
+
+  // study.json
+  json jr = json::array();
+  for (const Row& r : rows) jr.push_back(row_json(r));
+  const json doc = {{"format", "snowsph-study"}, {"format_version", 1}, {"study", s.name},
+                    {"description", s.description}, {"file", s.file.string()}, {"command", opt.command_line},
+                    {"machine", machine}, {"runs", jr}, {"convergence", conv}};
+  write_json_file(out / "study.json", doc);
+
+  // study.md
+  std::ostringstream md;
+  md << "# Study `" << s.name << "`\n\n";
+  if (!s.description.empty()) md << s.description << "\n\n";
+  std::map<std::string, int> count;
+  double total_wall = 0, total_cpu = 0;
+  for (const Row& r : rows) { ++count[r.outcome]; total_wall += r.wall; total_cpu += r.cpu; }
+  md << "Command: `" << opt.command_line << "`  \n";
+  md << "Machine: " << machine.value("cores", 0) << " cores; load average (1, 5, 15 min) "
+     << machine.value("loadavg_start", "") << " at the start (" << machine.value("started_utc", "") << "), "
+     << machine.value("loadavg_end", "") << " at the end (" << machine.value("finished_utc", "") << ").  \n";
+  md << "Runs: " << rows.size();
+  for (const auto& [k, n] : count) md << ", " << k << " " << n;
+  md << "; " << fmt(total_wall, "%.0f") << " s wall, " << fmt(total_cpu, "%.0f") << " s CPU in all.\n\n";
+  md << "Wall = the child process's elapsed time (set-up included), CPU = its user + system time, RSS = its "
+        "peak resident memory. p = observed order between a level and the one before it; for a "
+        "self-convergence case, from three successive levels.\n";
+  for (const Case& c : s.cases) {
+    bool any = false;
+    for (const Row& r : rows) any |= r.case_name == c.name;
+    if (!any) continue;
+    const bool self = c.error == ErrorKind::AvalancheSelfConvergence;
+    md << "\n## " << c.name << "\n\n";
+    if (!c.description.empty()) md << c.description << "\n\n";
+    md << "Error: " << (c.error == ErrorKind::None ? "none (outcome only)" : std::string("`") + to_string(c.error) + "` (" + error_name(c.error) + ")");
+    if (self) md << " — **a self-convergence estimate: each level against the finest level of the same code, not against an exact or experimental reference**";
+    md << ".\n\n";
+    std::string head = "| variant | " + (c.has_ladder ? md_cell(c.ladder.key) : std::string("value")) +
+                       " | outcome | particles fluid + boundary" + (self ? " (active mean)" : "") +
+                       " | steps | simulated s | wall s | CPU s | peak RSS MiB |";
+    std::string sep = "|---|---|---|---|---|---|---|---|---|";
+    if (c.error != ErrorKind::None) { head += " error | p |"; sep += "---|---|"; }
+    if (self) { head += " run-out m | stop s | front RMS diff m |"; sep += "---|---|---|"; }
+    md << head << "\n" << sep << "\n";
+    std::vector<std::string> notes;
+    for (const Row& r : rows) {
+      if (r.case_name != c.name) continue;
+      std::string parts = fmt(r.fluid, "%.0f") + (r.fluid ? " + " : "") + fmt(r.boundary, "%.0f");
+      if (self && r.boundary_active_mean) parts += " (" + fmt(r.boundary_active_mean, "%.0f") + ")";
+      md << "| " << r.variant << " | " << md_cell(value_text(r.ladder_value)) << " | " << r.outcome << " | " << parts
+         << " | " << fmt(r.steps, "%.0f") << " | " << fmt(r.sim_time, "%.4g") << " | " << fmt(r.wall, "%.1f") << " | "
+         << fmt(r.cpu, "%.1f") << " | " << fmt(r.peak_rss_mib, "%.0f") << " | ";
+      if (c.error != ErrorKind::None) md << fmt(r.error) << " | " << fmt(r.order, "%.2f") << " | ";
+      if (self) md << fmt(r.runout, "%.4f") << " | " << fmt(r.stop_time, "%.3g") << " | " << fmt(r.front_rms_diff, "%.3g") << " | ";
+      md << "\n";
+      const std::string who = r.variant + (r.ladder_value.is_null() ? "" : " " + value_text(r.ladder_value));
+      if (!r.message.empty()) notes.push_back(who + " (" + r.outcome + "): " + r.message);
+      else if (!r.error_note.empty() && r.error_note != "reference (finest level)") notes.push_back(who + ": " + r.error_note);
+    }
+    if (self)
+      for (const auto& cv : conv)
+        if (cv.value("case", "") == c.name && cv.contains("orders"))
+          for (const auto& t : cv["orders"])
+            md << "\n" << cv.value("variant", "") << ": run-outs " << t["runout_m"].dump() << " m at dx " << t["dx_m"].dump()
+               << " m: observed order p = " << (t["p"].is_null() ? "not observed (" + t.value("reason", "") + ")" : fmt(t["p"].get<double>(), "%.2f"))
+               << ", Richardson run-out " << (t["richardson_runout_m"].is_null() ? "n/a" : fmt(t["richardson_runout_m"].get<double>(), "%.4f") + " m") << ".\n";
+    if (!notes.empty()) {
+      md << "\n";
+      for (const auto& n : notes) md << "- " << md_cell(n) << "\n";
+    }
+  }
+  md << "\n![work-precision](work-precision.svg)\n";
+  write_text(out / "study.md", md.str());
+
+  // work-precision.svg
+  std::vector<PlotLine> lines;
+  for (const Case& c : s.cases) {
+    if (c.error == ErrorKind::None) continue;
+    for (const Variant& v : c.variants) {
+      PlotLine L{c.variants.size() > 1 ? c.name + " / " + v.name : c.name, {}};
+      for (const Row& r : rows)
+        if (r.case_name == c.name && r.variant == v.name && r.error && *r.error > 0 && r.wall > 0)
+          L.points.emplace_back(r.wall, *r.error);
+      if (!L.points.empty()) lines.push_back(std::move(L));
+    }
+  }
+  write_text(out / "work-precision.svg", work_precision_svg("Work-precision: " + s.name, lines));
+}
+
+}  // namespace
+
+json run_study(const Study& s, const RunOptions& opt) {
+  const fs::path out = opt.out_dir;
+  fs::create_directories(out / "runs");
+  const fs::path exe = opt.exe.empty() ? fs::read_symlink("/proc/self/exe") : opt.exe;
+  const int threads = opt.threads.value_or(s.threads);
+  json machine = {{"cores", static_cast<int>(std::thread::hardware_concurrency())}, {"threads_per_run", threads},
+                  {"loadavg_start", loadavg()}, {"started_utc", utc_now()}};
+  std::vector<Row> rows;
+  json conv = json::array();
+  bool stopped = false;
+  for (const Case& c : s.cases) {
+    if (!opt.only.empty() && std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end()) continue;
+    json base;
+    try {
+      base = json::parse(std::ifstream(c.scene));
+    } catch (const json::exception& e) {
+      throw StudyError(c.name + ": scene " + c.scene.string() + " is not valid JSON: " + e.what());
+    }
+    for (const Variant& v : c.variants) {
+      const Ladder& L = v.ladder ? *v.ladder : c.ladder;
+      std::vector<std::size_t> idx;
+      std::vector<std::optional<Scene>> scenes;
+      for (std::size_t k = 0; k < L.values.size() && !stopped; ++k) {
+        Row r;
+        r.case_name = c.name;
+        r.variant = v.name;
+        r.level = static_cast<int>(k);
+        r.ladder_key = c.has_ladder || v.ladder ? L.key : "";
+        r.ladder_value = L.values[k];
+        char lvl[32];
+        std::snprintf(lvl, sizeof lvl, "%02u", static_cast<unsigned>(k));
+        r.dir = (fs::path("runs") / c.name / v.name / (std::string(lvl) + "_" + value_label(L.values[k]))).string();
+        const fs::path dir = out / r.dir;
+        std::optional<Scene> scene;
+        // The scene: base, case overrides, variant overrides, the ladder value, the limits.
+        json doc = base;
+        std::string why;
+        try {
+          apply(doc, c.set);
+          apply(doc, v.set);
+          if (!r.ladder_key.empty()) doc[json::json_pointer(L.key)] = L.values[k];
+          if (!r.ladder_key.empty() && L.is_dx())
+            for (const auto& [ptr, factor] : L.dx_multiples) doc[json::json_pointer(ptr)] = factor * L.values[k].get<double>();
+          apply_limits(doc, s.limits);
+          apply_limits(doc, c.limits);
+          apply_limits(doc, v.limits);
+          if (needs_snapshots(c.error)) {  // the error needs the last state: at least a frame at the end
+            const json::json_pointer fi("/output/frame_interval");
+            if (doc.contains(fi) && doc[fi].is_number() && doc[fi].get<double>() == 0 && doc.contains("end_time"))
+              doc[fi] = doc["end_time"];
+          }
+        } catch (const json::exception& e) {
+          why = std::string("override not applicable: ") + e.what();
+        }
+        SceneLoad load;
+        if (why.empty()) {
+          load = parse_scene(doc);
+          if (!load.ok()) {
+            why = format_violations(load.violations);
+            while (!why.empty() && why.back() == '\n') why.pop_back();
+            for (std::size_t p = 0; (p = why.find('\n', p)) != std::string::npos;) why.replace(p, 1, "; ");
+          }
+        }
+        if (!why.empty()) {
+          r.outcome = "rejected";
+          r.message = why;
+        } else {
+          scene = *load.scene;
+          r.dx = scene->solver.dx;
+          const std::string text = doc.dump(2) + "\n";
+          bool reuse = false;
+          if (opt.resume && fs::exists(dir / "run.json") && fs::exists(dir / "scene.json")) {
+            std::ifstream f(dir / "scene.json");
+            std::stringstream ss;
+            ss << f.rdbuf();
+            if (ss.str() == text) {
+              try { load_measured(r, json::parse(std::ifstream(dir / "run.json"))); reuse = r.outcome != "cancelled"; }
+              catch (const json::exception&) {}
+            }
+          }
+          if (reuse) {
+            r.reused = true;
+          } else {
+            fs::remove_all(dir);
+            fs::create_directories(dir);
+            write_text(dir / "scene.json", text);
+            const double cap = scene->run.max_wall_seconds;
+            double kill_after = cap + std::max(60.0, 0.25 * cap);
+            for (const Limits* l : {&s.limits, &c.limits, &v.limits})
+              if (l->kill_after_seconds) kill_after = *l->kill_after_seconds;
+            if (opt.verbose)
+              std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
+                        << " ... " << std::flush;
+            run_child(exe, dir, threads, needs_snapshots(c.error), kill_after, r, opt.cancel);
+            write_json_file(dir / "run.json", {{"outcome", r.outcome}, {"message", r.message}, {"wall_seconds", r.wall},
+                                               {"cpu_seconds", r.cpu}, {"peak_rss_MiB", r.peak_rss_mib},
+                                               {"exit_code", r.exit_code}});
+          }
+          read_summary(dir, r);
+          if (opt.verbose)
+            std::cerr << (r.reused ? "(resumed) " : "") << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
+          if (r.outcome == "cancelled" || (opt.cancel && opt.cancel->load())) stopped = true;
+        }
+        if (opt.verbose && r.outcome == "rejected" && !r.reused)
+          std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
+                    << ": rejected: " << r.message << "\n";
+        idx.push_back(rows.size());
+        scenes.push_back(scene);
+        rows.push_back(std::move(r));
+        machine["loadavg_end"] = loadavg();
+        machine["finished_utc"] = utc_now();
+        write_outputs(s, opt, rows, conv, machine, out);
+      }
+      std::vector<Row*> vr;
+      for (std::size_t i : idx) vr.push_back(&rows[i]);
+      conv.push_back(evaluate(c, vr, scenes, out));
+      write_outputs(s, opt, rows, conv, machine, out);
+      if (stopped) break;
+    }
+    if (stopped) break;
+  }
+  machine["loadavg_end"] = loadavg();
+  machine["finished_utc"] = utc_now();
+  machine["interrupted"] = stopped;
+  write_outputs(s, opt, rows, conv, machine, out);
+  return json::parse(std::ifstream(out / "study.json"));
+}
+
+}  // namespace snowsph::study

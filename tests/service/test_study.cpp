@@ -1,0 +1,198 @@
+// `snowsph study` (docs/studies.md): a tiny study of three short 2-D still-water runs, a case rejected at
+// validation and a run killed by the study's own timer, run through the real command line; the outputs are
+// parsed back (CSV rows, JSON, observed orders, SVG well-formed); resume; bad study files exit 2 naming the
+// field.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "study.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+fs::path fresh_dir(const std::string& name) {
+  auto d = fs::temp_directory_path() / ("snowsph-study-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int run(const std::string& cmd) {
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// Well-formedness: every element closed in order, one root <svg>. Enough for what study_plot.cpp writes
+// (no CDATA, no doctype); a mismatched or unclosed tag fails.
+std::string xml_problem(const std::string& s) {
+  std::vector<std::string> stack;
+  int roots = 0;
+  for (std::size_t i = s.find('<'); i != std::string::npos; i = s.find('<', i + 1)) {
+    if (s.compare(i, 2, "<?") == 0) { i = s.find("?>", i); if (i == std::string::npos) return "unclosed <?"; continue; }
+    if (s.compare(i, 4, "<!--") == 0) { i = s.find("-->", i); if (i == std::string::npos) return "unclosed comment"; continue; }
+    const std::size_t e = s.find('>', i);
+    if (e == std::string::npos) return "unclosed tag at " + std::to_string(i);
+    std::string tag = s.substr(i + 1, e - i - 1);
+    if (tag.find('<') != std::string::npos) return "'<' inside a tag at " + std::to_string(i);
+    if (!tag.empty() && tag[0] == '/') {
+      const std::string name = tag.substr(1);
+      if (stack.empty() || stack.back() != name) return "</" + name + "> does not close <" + (stack.empty() ? "" : stack.back()) + ">";
+      stack.pop_back();
+    } else {
+      const bool self = !tag.empty() && tag.back() == '/';
+      const std::string name = tag.substr(0, tag.find_first_of(" \t\n/"));
+      if (stack.empty()) { ++roots; if (name != "svg") return "root is <" + name + ">"; }
+      if (!self) stack.push_back(name);
+    }
+    i = e;
+  }
+  if (!stack.empty()) return "<" + stack.back() + "> not closed";
+  if (roots != 1) return std::to_string(roots) + " root elements";
+  return "";
+}
+
+const char* kTiny = R"({
+  "name": "tiny",
+  "description": "three short still-water levels, a rejected case, a run killed by the study",
+  "limits": {"max_wall_seconds": 120},
+  "cases": [
+    {"name": "still", "scene": "still-water-2d.json", "set": {"/end_time": 0.3},
+     "ladder": {"dx": [0.1, 0.05, 0.025]}, "error": "still_water_pressure"},
+    {"name": "bad", "scene": "still-water-2d.json", "set": {"/fluid/gamma": 50}},
+    {"name": "killed", "scene": "still-water-2d.json", "set": {"/end_time": 100, "/resolution/dx": 0.01},
+     "limits": {"kill_after_seconds": 1}}
+  ]
+})";
+
+TEST(Study, TinyStudyRunsAndRecordsEveryOutcome) {
+  const fs::path d = fresh_dir("tiny");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "still-water-2d.json");
+  std::ofstream(d / "tiny.json") << kTiny;
+  const std::string cmd = std::string(SNOWSPH_EXE) + " study " + (d / "tiny.json").string() + " --out " +
+                          (d / "out").string() + " --threads 1 2>" + (d / "err.txt").string();
+  ASSERT_EQ(run(cmd), 0) << slurp(d / "err.txt");
+
+  // study.csv: a header and one row per run.
+  std::vector<std::string> lines;
+  std::stringstream csv(slurp(d / "out/study.csv"));
+  for (std::string l; std::getline(csv, l);) lines.push_back(l);
+  ASSERT_EQ(lines.size(), 1u + 5u);
+  EXPECT_EQ(lines[0].substr(0, 20), "case,variant,level,l");
+
+  const json j = json::parse(slurp(d / "out/study.json"));
+  EXPECT_EQ(j["format"], "snowsph-study");
+  const json& runs = j["runs"];
+  ASSERT_EQ(runs.size(), 5u);
+  for (int k = 0; k < 3; ++k) {
+    const json& r = runs[k];
+    EXPECT_EQ(r["case"], "still");
+    EXPECT_EQ(r["outcome"], "completed") << r["message"];
+    ASSERT_TRUE(r["error"].is_number()) << r["error_note"];
+    EXPECT_GT(r["error"].get<double>(), 0);
+    EXPECT_LT(r["error"].get<double>(), 1);
+    EXPECT_GT(r["cpu_seconds"].get<double>(), 0);
+    EXPECT_GT(r["peak_rss_MiB"].get<double>(), 1);
+    EXPECT_GT(r["steps"].get<double>(), 0);
+    EXPECT_GT(r["particles"]["fluid"].get<double>(), 0);
+  }
+  // The observed order between successive levels, from the errors themselves.
+  EXPECT_TRUE(runs[0]["order_p"].is_null());
+  for (int k = 1; k < 3; ++k) {
+    ASSERT_TRUE(runs[k]["order_p"].is_number());
+    const double e0 = runs[k - 1]["error"], e1 = runs[k]["error"];
+    EXPECT_NEAR(runs[k]["order_p"].get<double>(), std::log(e0 / e1) / std::log(2.0), 1e-9);
+  }
+  EXPECT_EQ(runs[3]["outcome"], "rejected");
+  EXPECT_NE(runs[3]["message"].get<std::string>().find("/fluid/gamma"), std::string::npos) << runs[3]["message"];
+  EXPECT_EQ(runs[4]["outcome"], "hang-killed");
+  EXPECT_LT(runs[4]["wall_seconds"].get<double>(), 10);
+
+  const std::string svg = slurp(d / "out/work-precision.svg");
+  EXPECT_EQ(xml_problem(svg), "");
+  EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  const std::string md = slurp(d / "out/study.md");
+  EXPECT_NE(md.find("| default | 0.025 | completed |"), std::string::npos) << md;
+  EXPECT_NE(md.find("/fluid/gamma"), std::string::npos);
+  EXPECT_EQ(svg.find("nan"), std::string::npos);
+  EXPECT_EQ(slurp(d / "out/study.json").find("NaN"), std::string::npos);
+
+  // Resume: the same command reuses every finished run (the killed one too) and recomputes the same errors.
+  ASSERT_EQ(run(cmd), 0) << slurp(d / "err.txt");
+  const json j2 = json::parse(slurp(d / "out/study.json"));
+  for (int k : {0, 1, 2, 4}) {
+    EXPECT_TRUE(j2["runs"][k]["reused"].get<bool>()) << k;
+    EXPECT_EQ(j2["runs"][k]["wall_seconds"], runs[k]["wall_seconds"]);
+  }
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(j2["runs"][k]["error"], runs[k]["error"]);
+  fs::remove_all(d);
+}
+
+TEST(Study, BadStudyFileExits2NamingTheField) {
+  const fs::path d = fresh_dir("bad");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "s.json");
+  std::ofstream(d / "study.json") << R"({"name": "b", "cases": [{"name": "c", "scene": "s.json", "ladder": {"dx": [0.02, 0.04]}}]})";
+  const std::string cmd = std::string(SNOWSPH_EXE) + " study " + (d / "study.json").string() + " --out " +
+                          (d / "out").string() + " 2>" + (d / "err.txt").string();
+  EXPECT_EQ(run(cmd), 2);
+  EXPECT_NE(slurp(d / "err.txt").find("/cases/0/ladder/dx/1"), std::string::npos) << slurp(d / "err.txt");
+  EXPECT_FALSE(fs::exists(d / "out/study.csv"));
+  fs::remove_all(d);
+}
+
+TEST(Study, SpecErrorsNameTheField) {
+  using snowsph::study::parse_study;
+  using snowsph::study::StudyError;
+  const fs::path scenes(SNOWSPH_SCENES);
+  auto message = [&](const std::string& text) {
+    try {
+      parse_study(json::parse(text), scenes);
+    } catch (const StudyError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(message(R"({"name": "x"})").substr(0, 7), "/cases:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a b", "scene": "still-water-2d.json"}]})").substr(0, 14), "/cases/0/name:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "nope.json"}]})").substr(0, 15), "/cases/0/scene:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "still-water-2d.json", "error": "l2"}]})").substr(0, 15), "/cases/0/error:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "still-water-2d.json", "set": {"end_time": 1}}]})").substr(0, 13), "/cases/0/set:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "dambreak-2d.json", "error": "dambreak_martin_moyce"}]})").substr(0, 19), "/cases/0/reference:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "kato-a-preview.json", "error": "avalanche_self_convergence"}]})").substr(0, 16), "/cases/0/ladder:");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "still-water-2d.json", "limits": {"max_steps": 0}}]})").substr(0, 27), "/cases/0/limits/max_steps: ");
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "still-water-2d.json", "frobnicate": 1}]})").substr(0, 20), "/cases/0/frobnicate:");
+  // A sweep: any key, any values, variants.
+  EXPECT_EQ(message(R"({"name": "x", "cases": [{"name": "a", "scene": "still-water-2d.json",
+                        "ladder": {"key": "/material/viscosity_treatment", "values": ["explicit", "implicit"]},
+                        "variants": [{"name": "v1"}, {"name": "v2", "set": {"/end_time": 1}}]}]})"), "(accepted)");
+}
+
+TEST(Study, SvgIsWellFormedAndEscaped) {
+  using snowsph::study::PlotLine;
+  const std::string svg = snowsph::study::work_precision_svg(
+      "a <b> & c", {PlotLine{"x & y", {{0.5, 0.2}, {3.0, 0.05}, {40.0, 0.011}}}, PlotLine{"z", {{1.0, 1e-4}}}});
+  EXPECT_EQ(xml_problem(svg), "");
+  EXPECT_NE(svg.find("a &lt;b&gt; &amp; c"), std::string::npos);
+  EXPECT_NE(svg.find(">0.1<"), std::string::npos);   // a decade label on the wall axis
+  EXPECT_NE(svg.find(">1e-4<"), std::string::npos);   // and on the error axis
+  EXPECT_EQ(xml_problem(snowsph::study::work_precision_svg("empty", {})), "");
+  EXPECT_NE(xml_problem("<svg><g></svg>"), "");  // the checker itself can fail
+}
+
+}  // namespace

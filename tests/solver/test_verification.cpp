@@ -1,0 +1,89 @@
+// The shared error norms and analytic solutions (verification.hpp) and the observed order / Richardson
+// estimate (convergence.hpp) on inputs whose answers are known.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "snowsph/convergence.hpp"
+#include "snowsph/verification.hpp"
+
+using namespace snowsph;
+
+TEST(Convergence, OrderFromErrorsAgainstAReference) {
+  // e = C h^2 on a halving ladder: p = 2 exactly; on a sqrt(2) ladder too.
+  const auto p = observed_order(3.0 * 0.04 * 0.04, 3.0 * 0.02 * 0.02, 0.04, 0.02);
+  ASSERT_TRUE(p.p);
+  EXPECT_NEAR(*p.p, 2.0, 1e-12);
+  const double h1 = 0.04, h2 = 0.04 / std::sqrt(2.0);
+  EXPECT_NEAR(*observed_order(std::pow(h1, 1.3), std::pow(h2, 1.3), h1, h2).p, 1.3, 1e-12);
+  // A finer run further off gives a negative order, reported as such.
+  EXPECT_LT(*observed_order(0.1, 0.2, 0.04, 0.02).p, 0);
+  EXPECT_FALSE(observed_order(0.0, 0.1, 0.04, 0.02).p);
+  EXPECT_FALSE(observed_order(0.1, 0.1, 0.02, 0.02).p);
+}
+
+TEST(Convergence, SelfConvergenceOrderAndRichardson) {
+  // r(h) = r0 + C h^p with unequal ratios (0.04, 0.028, 0.02): the order and the limit are recovered.
+  const double r0 = 4.2, C = -3.0, p = 1.5;
+  auto r = [&](double h) { return r0 + C * std::pow(h, p); };
+  const auto est = observed_order_three(0.04, 0.028, 0.02, r(0.04), r(0.028), r(0.02));
+  ASSERT_TRUE(est.p) << est.reason;
+  EXPECT_NEAR(*est.p, p, 1e-9);
+  const auto rinf = richardson(r(0.028), r(0.02), 0.028, 0.02, *est.p);
+  ASSERT_TRUE(rinf);
+  EXPECT_NEAR(*rinf, r0, 1e-9);
+  // Constant ratio: the closed form log(|r1-r2|/|r2-r3|)/log(q).
+  const auto c = observed_order_three(0.04, 0.02, 0.01, 1.0, 1.3, 1.4);
+  EXPECT_NEAR(*c.p, std::log(0.3 / 0.1) / std::log(2.0), 1e-9);
+  // Non-monotone: no order, and a reason.
+  const auto nm = observed_order_three(0.04, 0.02, 0.01, 1.0, 1.3, 1.2);
+  EXPECT_FALSE(nm.p);
+  EXPECT_NE(nm.reason.find("monotone"), std::string::npos);
+  EXPECT_FALSE(observed_order_three(0.04, 0.02, 0.01, 1.0, 1.0, 1.2).p);
+  EXPECT_FALSE(richardson(1.0, 1.1, 0.04, 0.02, -1.0));
+}
+
+TEST(Verification, AnalyticSolutions) {
+  // Morris et al. (1997): zero at t = 0, the parabola F y (L - y) / (2 nu) at late times (peak 1.25e-5 m/s).
+  const double L = 1e-3, nu = 1e-6, F = 1e-4;
+  EXPECT_NEAR(morris_poiseuille_u(0.5e-3, 0.0, L, nu, F), 0.0, 1e-9);
+  EXPECT_NEAR(morris_poiseuille_u(0.5e-3, 10.0, L, nu, F), 1.25e-5, 1e-12);
+  EXPECT_NEAR(morris_poiseuille_u(0.0, 0.1, L, nu, F), 0.0, 1e-15);
+  // Bingham, GPUSPH set: plug |y| <= 0.25 m at 0.015625 m/s, zero at the wall, continuous at the plug edge.
+  const double G = 0.05, ty = 0.0125, mu = 0.1, H = 0.5;
+  EXPECT_NEAR(bingham_poiseuille_u(0.0, G, ty, mu, H), 0.015625, 1e-12);
+  EXPECT_NEAR(bingham_poiseuille_u(0.5, G, ty, mu, H), 0.0, 1e-12);
+  EXPECT_NEAR(bingham_poiseuille_u(0.25 + 1e-9, G, ty, mu, H), 0.015625, 1e-9);
+  EXPECT_NEAR(bingham_poiseuille_u(0.0, G, 0.0, mu, H), G * H * H / (2 * mu), 1e-12);  // Newtonian limit
+}
+
+TEST(Verification, Norms) {
+  // Exact hydrostatic pressures give 0; 1 % high everywhere gives 0.01; the top layer is excluded.
+  std::vector<Vec3> x;
+  std::vector<double> p, p1;
+  for (int k = 0; k < 10; ++k) {
+    x.push_back({0, 0.05 * k + 0.025, 0});
+    const double depth = 0.5 - x.back().y;
+    p.push_back(1000 * 9.81 * depth);
+    p1.push_back(1.01 * 1000 * 9.81 * depth);
+  }
+  p.back() = 1e6;  // the top particle (depth 0.025 m < 0.04 m): not counted
+  p1.back() = 1e6;
+  EXPECT_NEAR(*hydrostatic_pressure_error(x, p, 1, 0.5, 1000, 9.81, 0.04), 0.0, 1e-12);
+  EXPECT_NEAR(*hydrostatic_pressure_error(x, p1, 1, 0.5, 1000, 9.81, 0.04), 0.01, 1e-12);
+  EXPECT_FALSE(relative_l2({1.0}, {0.0}));
+  // Front RMS: a series equal to the table gives 0; one offset by 0.1 gives 0.1; a short series none.
+  const Table ref{{1.0, 1.5}, {2.0, 2.5}};
+  const std::vector<double> t{0.0, 0.5, 1.0, 1.5}, Z{1.0, 1.5, 2.0, 2.5}, Z1{1.1, 1.6, 2.1, 2.6};
+  EXPECT_NEAR(*front_rms_error(t, Z, ref, 2.0).value, 0.0, 1e-12);   // T = 2 t
+  EXPECT_NEAR(*front_rms_error(t, Z1, ref, 2.0).value, 0.1, 1e-12);
+  EXPECT_FALSE(front_rms_error({0.0, 0.6}, {1.0, 1.6}, ref, 2.0).value);
+  EXPECT_NEAR(*series_rms_difference(t, Z1, t, Z), 0.1, 1e-12);
+}
+
+TEST(Verification, MartinMoyceTableReads) {
+  const Table t = read_reference_table(std::string(SNOWSPH_TEST_DATA) + "/martin-moyce-1952-front.csv");
+  ASSERT_EQ(t.size(), 15u);
+  EXPECT_GT(t.front().first, 0.4);
+  EXPECT_LT(t.back().first, 3.4);
+}
