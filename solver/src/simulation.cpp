@@ -367,10 +367,13 @@ bool Simulation::step() {
   // The largest viscosity at t^n (mu_eq is at most the cap); the implicit treatment has no viscous bound.
   const bool implicit = cfg_.material.treatment == ViscosityTreatment::Implicit;
   const double nu = implicit ? 0.0 : mu_max_ / cfg_.rho0;
-  const double limits[3] = {h / (c0_ + vmax), amax > 0 ? std::sqrt(h / amax) : inf,
+  // The Courant number scales the acoustic and force limits only; the viscous limit is Morris et al.'s
+  // (1997) explicit-diffusion bound 0.125 h^2/nu as they give it (it was scaled by C too before; the explicit
+  // Poiseuille and Bingham runs give the same errors at the 5x larger step, docs/validation.md).
+  const double limits[3] = {cfg_.cfl * h / (c0_ + vmax), amax > 0 ? cfg_.cfl * std::sqrt(h / amax) : inf,
                             nu > 0 ? 0.125 * h * h / nu : inf};
   const int which = static_cast<int>(std::min_element(limits, limits + 3) - limits);
-  const double dt = cfg_.cfl * limits[which];
+  const double dt = limits[which];
   if (!(dt > 1e-12 * std::max(1.0, t_)) || !std::isfinite(dt)) {
     diag_ = Diagnostic{steps_, t_, -1, "time_step", dt, "dt > 1e-12 s (time step collapsed)"};
     return false;

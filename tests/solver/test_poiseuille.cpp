@@ -109,3 +109,27 @@ TEST(Poiseuille, BinghamSteadyImplicit) {
   EXPECT_LE(err[0], 0.05);
   EXPECT_EQ(sim.viscosity_cap_hits(), 0);  // the implicit treatment takes mu_eq uncapped
 }
+
+// The explicit treatment at its default cap (30 mu_B = 3 Pa s here, docs/validation.md): the capped plug
+// shears as a fluid of viscosity mu_cap, so the error grows as mu_B/mu_cap; 4 s is past the start-up
+// (H^2/nu = 2.5 s; the error at 6 s is within 0.3 % of it).
+TEST(Poiseuille, BinghamSteadyExplicit) {
+  const Scene s = snowsph::test::load_scene("poiseuille-bingham-2d.json",
+                                            {{"material", {{"viscosity_treatment", "explicit"}}}, {"end_time", 4.0}});
+  ASSERT_NEAR(s.solver.viscosity_cap(), 3.0, 1e-12);
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const auto err = errors_at(sim, {s.run.end_time}, [](double y, double) { return bingham_u(y); });
+  ASSERT_EQ(err.size(), 1u);
+  double plug = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < sim.particles().size(); ++i)
+    if (sim.particles().is_fluid(i) && std::abs(sim.particles().x[i].y) < 0.1) { plug += sim.particles().v[i].x; ++n; }
+  plug /= n;
+  const double capped = static_cast<double>(sim.viscosity_cap_hits()) / static_cast<double>(sim.viscosity_evaluations());
+  std::printf("Bingham Poiseuille, explicit, cap %.1f Pa s, H/dx = 20, t = %.1f s, %lld steps: relative L2 error "
+              "%.4f, plug speed %.6f m/s (error %+.2f %%), %.1f %% of evaluations capped\n",
+              s.solver.viscosity_cap(), sim.time(), static_cast<long long>(sim.steps()), err[0], plug,
+              100 * (plug / 0.015625 - 1), 100 * capped);
+  EXPECT_LE(err[0], 0.05);
+  EXPECT_GT(sim.viscosity_cap_hits(), 0);  // the plug is held by the cap, not by mu_eq
+}

@@ -54,8 +54,9 @@ struct Material {
   bool solver_sgs = false;         // implicit: symmetric Gauss-Seidel instead of Jacobi preconditioning
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
-  // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the larger of 0.125 h rho0 c0 (the
-  // viscosity whose viscous time-step limit equals the sound-speed limit) and 10 mu_B.
+  // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the larger of 0.125 h rho0 c0 / C (the
+  // viscosity whose viscous time-step limit 0.125 h^2 rho0/mu equals the Courant limit C h/c0, so the cap costs
+  // no extra steps) and 30 mu_B (a capped plug then shears about mu_B/mu_cap ~ 3 % as fast as the flow).
   double viscosity_cap = 0.0;
   bool viscous() const { return model == MaterialModel::BinghamMohrCoulomb || viscosity > 0; }
 };
@@ -93,7 +94,7 @@ struct SolverConfig {
   double tait_B() const { return c0() * c0() * rho0 / gamma; }
   double viscosity_cap() const {
     if (material.viscosity_cap > 0) return material.viscosity_cap;
-    return std::max(0.125 * h() * rho0 * c0(), 10.0 * material.bingham.plastic_viscosity);
+    return std::max(0.125 * h() * rho0 * c0() / cfl, 30.0 * material.bingham.plastic_viscosity);
   }
   double particle_mass() const { return rho0 * (dim == 2 ? dx * dx : dx * dx * dx); }
 };

@@ -15,7 +15,7 @@
 
 namespace snowsph {
 
-// Which term bounded the time step: dt = C min(h/(c0+|v|max), sqrt(h/|a|max), 0.125 h^2/nu_max).
+// Which term bounded the time step: dt = min(C h/(c0+|v|max), C sqrt(h/|a|max), 0.125 h^2/nu_max).
 enum class DtLimit { Courant = 0, Force = 1, Viscous = 2 };
 inline const char* to_string(DtLimit l) {
   return l == DtLimit::Courant ? "courant" : l == DtLimit::Force ? "force" : "viscous";
