@@ -1,7 +1,5 @@
 #include "snowsph/neighbor_search.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -83,71 +81,97 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   out.offset.assign(n + 1, 0);
   const double r2 = radius_ * radius_;
   const int nt = std::max(1, threads);
-  // Each thread fills a contiguous range of points into its own buffer; buffers are concatenated in order,
-  // so the list is identical whatever the thread count.
-  auto& buf = buf_;
-  if (static_cast<int>(buf.size()) < nt) buf.resize(nt);
-  for (auto& b : buf) b.clear();  // the runtime may grant fewer threads than asked
-#pragma omp parallel num_threads(nt)
-  {
-    const int t = omp_get_thread_num();
-    const int tn = omp_get_num_threads();
-    const std::size_t lo = n * t / tn, hi = n * (t + 1) / tn;
-    auto& mine = buf[t];
-    for (std::size_t i = lo; i < hi; ++i) {
-      const std::size_t start = mine.size();
-      const bool i_passive = passive && (*passive)[i];
-      if ((!wanted || (*wanted)[i]) && !i_passive) {
-        for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) {
-          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-            const std::uint32_t j = sorted_[k];
-            if (j == i) continue;
-            const Vec3 d = displacement(points[i], points[j]);
-            if (dot(d, d) < r2) mine.push_back(j);
+  auto searched = [&](std::size_t i) { return (!wanted || (*wanted)[i]) && !(passive && (*passive)[i]); };
+  const double keep2 = r2 * (1.0 + 1e-9);  // a cell farther than this from the point holds no neighbour
+  // Calls f(j) for every candidate j != i of point i, in a fixed order (cells, then cell order). Cells of the
+  // block that lie wholly beyond the radius (corners and edges, about a quarter of the block's points) are
+  // skipped: the distance from the point to such a cell is the sum over the axes on which the cell is offset
+  // of the squared gap to the own cell's face. Not on periodic axes or in edge cells, where points outside the
+  // domain are binned and a cell's points may lie beyond its box.
+  auto candidates = [&](std::size_t i, auto&& f) {
+    const Vec3& p = points[i];
+    const auto c = cell_of(p);
+    double lo2[3] = {0, 0, 0}, hi2[3] = {0, 0, 0};  // squared gaps to the cell's lower and upper face
+    for (int a = 0; a < dim_; ++a) {
+      if (period_[a] > 0 || c[a] == 0 || c[a] == n_[a] - 1) continue;
+      const double frac = (p[a] - domain_.min[a]) * inv_cell_[a] - c[a];
+      const double lo = frac / inv_cell_[a], hi = (1.0 - frac) / inv_cell_[a];
+      lo2[a] = lo * lo;
+      hi2[a] = hi * hi;
+    }
+    // The block's cells in for_each_cell_around()'s order (z, y, x offsets; periodic axes wrapped, cells
+    // beyond the others left out), written out here because the offsets are needed for the gap.
+    const int dz = dim_ == 3 ? 1 : 0;
+    for (int oz = -dz; oz <= dz; ++oz)
+      for (int oy = -1; oy <= 1; ++oy)
+        for (int ox = -1; ox <= 1; ++ox) {
+          const int o[3] = {ox, oy, oz};
+          double gap2 = 0;
+          int cc[3];
+          bool skip = false;
+          for (int a = 0; a < 3; ++a) {
+            gap2 += o[a] < 0 ? lo2[a] : o[a] > 0 ? hi2[a] : 0.0;
+            cc[a] = c[a] + o[a];
+            if (cc[a] >= 0 && cc[a] < n_[a]) continue;
+            if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
+            else skip = true;
           }
-        });
+          if (skip || gap2 > keep2) continue;
+          const std::size_t cell = linear(cc[0], cc[1], cc[2]);
+          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k)
+            if (sorted_[k] != i) f(sorted_[k]);
+        }
+  };
+  // Two passes over the searched points, counting and then writing each list in its place, so the list is
+  // built in `out` alone (no second copy of it in per-thread buffers: the list is most of a simulation's
+  // memory); the cost is a second test of the candidates. Passive points are not searched (scanning 3^dim
+  // cells for each of many wall particles would cost more than all the fluid); their lists are the transpose
+  // of the searched points' passive neighbours.
+  auto visit = [&](std::size_t i, auto&& f) {
+    candidates(i, [&](std::uint32_t j) {
+      const Vec3 d = displacement(points[i], points[j]);
+      if (dot(d, d) < r2) f(j);
+    });
+  };
+  std::vector<std::uint32_t>& fill = scratch_b_;  // passive points: list length, then next free slot
+  fill.assign(passive ? n : 0, 0);
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!searched(i)) continue;
+    std::uint32_t c = 0;
+    visit(i, [&](std::uint32_t j) {
+      ++c;
+      if (passive && (*passive)[j]) {
+#pragma omp atomic
+        ++fill[j];
       }
-      out.offset[i + 1] = static_cast<std::uint32_t>(mine.size() - start);
-    }
+    });
+    out.offset[i + 1] = c;
   }
-  if (!passive) {
-    for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] += out.offset[i];
-    if (out.offset[n] > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
-    out.index.resize(out.offset[n]);
-    std::size_t pos = 0;
-    for (const auto& b : buf) {
-      std::copy(b.begin(), b.end(), out.index.begin() + static_cast<std::ptrdiff_t>(pos));
-      pos += b.size();
-    }
-    return;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t end = std::uint64_t{out.offset[i]} + (passive && (*passive)[i] ? fill[i] : out.offset[i + 1]);
+    if (end > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
+    out.offset[i + 1] = static_cast<std::uint32_t>(end);
   }
-  // Passive points were not searched (scanning 3^dim cells for each of many wall particles would cost more
-  // than all the fluid); their lists are the transpose of the active points' passive neighbours.
-  const auto& pas = *passive;
-  std::vector<std::uint32_t>& active_count = scratch_a_;  // list length of each searched point
-  std::vector<std::uint32_t>& fill = scratch_b_;          // next free slot of each passive point's list
-  active_count.assign(out.offset.begin() + 1, out.offset.end());
-  fill.assign(n, 0);
-  for (const auto& b : buf)
-    for (const std::uint32_t j : b)
-      if (pas[j]) ++fill[j];
-  for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] = out.offset[i] + (pas[i] ? fill[i] : active_count[i]);
-  if (out.offset[n] > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
   out.index.resize(out.offset[n]);
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!searched(i)) continue;
+    std::uint32_t* dst = out.index.data() + out.offset[i];
+    visit(i, [&](std::uint32_t j) { *dst++ = j; });
+  }
+  if (!passive) return;
+  // Append each searched point to the lists of its passive neighbours in point order, so every list's order
+  // is fixed whatever the thread count.
+  const auto& pas = *passive;
   for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
-  // The buffers hold the searched points' lists in point order; copy each and append its point to the lists
-  // of its passive neighbours, so every list's order is fixed whatever the thread count.
-  std::size_t i = 0;
-  for (const auto& b : buf)
-    for (std::size_t k = 0; k < b.size();) {
-      while (active_count[i] == 0) ++i;
-      for (std::uint32_t q = 0; q < active_count[i]; ++q, ++k) {
-        const std::uint32_t j = b[k];
-        out.index[out.offset[i] + q] = j;
-        if (pas[j]) out.index[fill[j]++] = static_cast<std::uint32_t>(i);
-      }
-      ++i;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (pas[i]) continue;
+    for (std::uint32_t k = out.offset[i]; k < out.offset[i + 1]; ++k) {
+      const std::uint32_t j = out.index[k];
+      if (pas[j]) out.index[fill[j]++] = static_cast<std::uint32_t>(i);
     }
+  }
 }
 
 }  // namespace snowsph

@@ -105,8 +105,7 @@ class NeighborhoodSearch {
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
   mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell
-  mutable std::vector<std::vector<std::uint32_t>> buf_;
-  mutable std::vector<std::uint32_t> scratch_a_, scratch_b_;  // transpose of passive pairs  // per-thread scratch, kept to avoid reallocation
+  mutable std::vector<std::uint32_t> scratch_b_;  // find_neighbors(): passive points' list lengths, kept to avoid reallocation
 };
 
 }  // namespace snowsph
