@@ -139,7 +139,8 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
                   get(f, "fluid"), get(f, "mean_neighbors"), get(f, "list_entries") / n, get(f, "steps"), 1e3 * st,
                   fmt_m(n / st).c_str(), fmt_m(get(f, "fluid") / st).c_str(), fmt_m(n / flow).c_str(), get(f, "load"));
     }
-  std::printf("* flowing: the timed steps' list builds replaced by one build (timed separately) every %.2f steps,\n"
+  if (steps_per_build <= 0) std::printf("* flowing: not estimated (section 'flow' not run)\n");
+  else std::printf("* flowing: the timed steps' list builds replaced by one build (timed separately) every %.2f steps,\n"
               "  the rate measured on the dam break in motion; the timed steps start from rest, when the list is\n"
               "  almost never rebuilt.\n", steps_per_build);
 
@@ -157,25 +158,32 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
       std::printf(" %9.1f %6.1f\n", 1e3 * get(f, "build_s"), get(f, "cg_per_solve"));
     }
 
-  std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor ==\n");
-  std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), peaks at the same thread count;\n"
-              "       'scalar' uses the one-lane FMA rate (our pair loops are not vectorised).\n");
-  std::printf("%-26s %7s %9s %9s %10s %9s %11s %11s %11s %9s %9s\n", "case", "eff_2t", "B/p (1t)", "B/p (2t)",
-              "flop/p-st", "B/p-st", "floor 2t", "scalar 2t", "measured 2t", "x floor", "x scalar");
+  std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor (rates in p-steps/s) ==\n");
+  std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), both at the same thread count;\n"
+              "       'scalar' uses the one-lane FMA rate (our pair loops are not vectorised). Water cases only.\n");
+  std::printf("%-26s %6s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %9s\n", "case", "eff_2t", "B/p 1t", "B/p 2t",
+              "flop/p-st", "B/p-st", "floor 1t", "meas 1t", "x", "floor 2t", "meas 2t", "x", "scalar 2t");
   for (const auto& c : cases) {
     const Figures &a = c.t[0], &b = c.t[1];
     if (get(a, "rc") != 0 || get(b, "rc") != 0) continue;
     const double n = get(b, "particles");
+    std::printf("%-26s %5.0f%% %8.0f %8.0f", c.name.c_str(), 100 * get(a, "step_s") / get(b, "step_s") / 2,
+                get(a, "bytes_per_particle"), get(b, "bytes_per_particle"));
+    if (c.args[0] != "dambreak" || get(floor[1], "triad_best_Bps") <= 0) {  // the count covers inviscid water only
+      std::printf(" %9s %7s %9s %9s %6s %9s %9s\n", "-", "-", "-", fmt_m(n / get(a, "step_s")).c_str(), "", "-",
+                  fmt_m(n / get(b, "step_s")).c_str());
+      continue;
+    }
     const auto ops = bench::step_ops(get(b, "pairs_ff"), get(b, "pairs_fw"), get(b, "pairs_wf"), get(b, "list_entries"),
                                      get(b, "fluid"), get(b, "active_boundary"));
-    const double eff = get(a, "step_s") / get(b, "step_s") / 2;
-    const double bw = get(floor[1], "triad_best_Bps");
-    const double fl = std::max(ops.flops / get(floor[1], "fma_vector_flops"), ops.bytes / bw);
-    const double fs = std::max(ops.flops / get(floor[1], "fma_scalar_flops"), ops.bytes / bw);
-    const double m = get(b, "step_s");
-    std::printf("%-26s %6.0f%% %9.0f %9.0f %10.0f %9.0f %11s %11s %11s %9.1f %9.1f\n", c.name.c_str(), 100 * eff,
-                get(a, "bytes_per_particle"), get(b, "bytes_per_particle"), ops.flops / n, ops.bytes / n,
-                fmt_m(n / fl).c_str(), fmt_m(n / fs).c_str(), fmt_m(n / m).c_str(), m / fl, m / fs);
+    std::printf(" %9.0f %7.0f", ops.flops / n, ops.bytes / n);
+    for (int k = 0; k < 2; ++k) {
+      const double fl = std::max(ops.flops / get(floor[k], "fma_vector_flops"), ops.bytes / get(floor[k], "triad_best_Bps"));
+      const double m = get(c.t[k], "step_s");
+      std::printf(" %9s %9s %6.1f", fmt_m(n / fl).c_str(), fmt_m(n / m).c_str(), m / fl);
+    }
+    const double fs = std::max(ops.flops / get(floor[1], "fma_scalar_flops"), ops.bytes / get(floor[1], "triad_best_Bps"));
+    std::printf(" %9s\n", fmt_m(n / fs).c_str());
   }
 }
 

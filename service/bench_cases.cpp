@@ -1,6 +1,7 @@
 // The cases of `snowsph bench`, each run in a child process of its own (bench.hpp): the 3-D dam break at a
 // given particle count or spacing (with or without the CaseDambreak obstacle), a scene file from t = 0 (Kato
 // A), and the dam break in motion (how often the neighbour list is rebuilt once the water flows).
+#include <sys/resource.h>
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -43,6 +44,11 @@ namespace {
 
 using clk = std::chrono::steady_clock;
 double since(clk::time_point t0) { return std::chrono::duration<double>(clk::now() - t0).count(); }
+double cpu_seconds() {  // user + system, all threads of this process
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 // The DualSPHysics CaseDambreak tank (1.6 x 0.67 x 0.4 m, open top) with its water (0.4 x 0.67 x 0.3 m against
 // the x = 0 wall) and, optionally, its obstacle (0.12 x 0.12 x 0.45 m at x = 0.9, y = 0.24). Spacing dx
@@ -83,6 +89,7 @@ void list_figures(const Simulation& sim, int threads) {
   for (std::size_t i = 0; i < n; ++i) fluid[i] = !(passive[i] = !P.is_fluid(i));
   NeighborList nl;
   std::vector<double> t;
+  const double cpu0 = cpu_seconds();
   for (int r = 0; r < 3; ++r) {
     const auto t0 = clk::now();
     if (cfg.skip_unreached_boundary) {
@@ -105,6 +112,7 @@ void list_figures(const Simulation& sim, int threads) {
       (P.is_fluid(i) ? (P.is_fluid(j) ? ff : fw) : wf) += 1;
     }
   emit("build_s", median(t));
+  emit("cpu_build_s", (cpu_seconds() - cpu0) / 3);
   emit("list_entries", static_cast<double>(nl.total()));
   emit("pairs_ff", ff);
   emit("pairs_fw", fw);
@@ -154,12 +162,14 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps)
   const Simulation::SolveStats vs0 = sim.viscous_solve_stats();
   std::vector<double> per_step;
   double active = 0;
+  const double cpu0 = cpu_seconds();
   for (int r = 0; r < repeats && !sim.diagnostic(); ++r) {
     const auto t0 = clk::now();
     int done = 0;
     for (; done < steps && sim.step(); ++done) active += static_cast<double>(sim.active_boundary());
     if (done > 0) per_step.push_back(since(t0) / done);
   }
+  const double cpu = cpu_seconds() - cpu0;
   const double hwm = vm_kib("VmHWM");
   if (sim.diagnostic()) std::fprintf(stderr, "unstable: %s\n", sim.diagnostic()->message().c_str());
   const double ns = static_cast<double>(sim.steps() - steps0);
@@ -170,6 +180,7 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps)
   emit("mean_neighbors", sim.mean_neighbors());
   emit("steps", ns);
   emit("step_s", median(per_step));
+  emit("cpu_step_s", cpu / std::max(1.0, static_cast<double>(sim.steps() - steps0)));
   emit("sim_time_s", sim.time());
   const double dt = ns > 0 ? (sim.time() - t_start) / ns : 0;
   emit("dt_s", dt);
