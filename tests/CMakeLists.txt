@@ -12,6 +12,7 @@ add_executable(test_solver
   solver/test_viscous.cpp
   solver/test_rheology.cpp
   solver/test_poiseuille.cpp
+  solver/test_implicit_viscosity.cpp
   solver/test_map_outputs.cpp
   solver/test_snapshots.cpp
   solver/test_kato.cpp

@@ -433,7 +433,11 @@ SceneLoad parse_scene(const json& doc) {
   c.material.solver_tolerance = r.number("/material/solver_tolerance", 1e-4);
   c.material.solver_picard_iterations = static_cast<int>(r.number("/material/solver_picard_iterations", 1));
   c.material.solver_picard_tolerance = r.number("/material/solver_picard_tolerance", 1e-3);
-  c.material.solver_sgs = r.get("/material/solver_preconditioner") == "symmetric_gauss_seidel";
+  const json pc = r.get("/material/solver_preconditioner");
+  c.material.solver_preconditioner = pc == "symmetric_gauss_seidel" ? Preconditioner::SymmetricGaussSeidel
+                                     : pc == "incomplete_cholesky"  ? Preconditioner::IncompleteCholesky
+                                                                    : Preconditioner::Jacobi;
+  c.material.solver_refactor_interval = static_cast<int>(r.number("/material/solver_refactor_interval", 20));
   c.material.solver_max_iterations = static_cast<int>(r.number("/material/solver_max_iterations", 500));
   // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.
   const bool is_bingham = c.material.model == MaterialModel::BinghamMohrCoulomb;

@@ -58,8 +58,9 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   n_fluid_ = P_.count(Kind::Fluid);
   dt_stats_.min = std::numeric_limits<double>::infinity();
   skin_ = 2.0 * cfg.h() * kSkinFraction;
-  viscous_solver_.set_preconditioner(cfg.material.solver_sgs ? Preconditioner::SymmetricGaussSeidel
-                                                             : Preconditioner::Jacobi);
+  viscous_solver_.set_preconditioner(cfg.material.solver_preconditioner);
+  viscous_solver_.set_refactor_interval(cfg.material.solver_refactor_interval);
+  viscous_solver_.set_blocks(threads_);
   for (auto& x : P_.x) x = search_.wrap(x);
   passive_.resize(P_.size());
   for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;
@@ -150,6 +151,7 @@ void Simulation::reorder_by_cell() {
   }
   n_fluid_ = fluid_idx_.size();
   bin_mask_.clear();
+  ++numbering_;  // the viscous solver's factor, in the old numbering, is now void
 }
 
 std::vector<double> Simulation::pressure() const {
@@ -469,13 +471,15 @@ bool Simulation::viscous_step(double dt) {
       P_.v = v_explicit_;
     }
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
-                               cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v);
+                               cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_);
     ++passes;
     ++s.solves;
     s.iterations += st.iterations;
     s.max_iterations = std::max(s.max_iterations, st.iterations);
     s.last_residual = st.residual;
     s.max_residual = std::max(s.max_residual, st.residual);
+    s.factorizations += st.factorized;
+    s.factor_seconds += st.factor_seconds;
     if (!st.converged) break;
     if (pass > 0 && picard_tol > 0) {
       // Converged when the velocities moved less than picard_tol of their own size since the last pass.

@@ -43,6 +43,13 @@ inline const char* to_string(ViscosityTreatment t) { return t == ViscosityTreatm
 // mu eps from the velocity gradient (eq 26-28); explicit only, and inaccurate next to walls (docs/validation.md).
 enum class ViscousOperator { Morris, StressTensor };
 
+// The implicit solve's CG preconditioner (implicit_viscosity.hpp says what each costs).
+enum class Preconditioner { Jacobi, SymmetricGaussSeidel, IncompleteCholesky };
+inline const char* to_string(Preconditioner p) {
+  return p == Preconditioner::Jacobi ? "jacobi"
+         : p == Preconditioner::SymmetricGaussSeidel ? "symmetric_gauss_seidel" : "incomplete_cholesky";
+}
+
 struct Material {
   MaterialModel model = MaterialModel::Newtonian;
   ViscosityTreatment treatment = ViscosityTreatment::Explicit;
@@ -51,7 +58,8 @@ struct Material {
   int solver_max_iterations = 500; // implicit: a solve that needs more stops the run as unstable
   int solver_picard_iterations = 1;  // implicit bingham: most solves per step, mu_eq re-evaluated between them
   double solver_picard_tolerance = 1e-3;  // stop re-solving when the velocities change less than this, relative
-  bool solver_sgs = false;         // implicit: symmetric Gauss-Seidel instead of Jacobi preconditioning
+  Preconditioner solver_preconditioner = Preconditioner::Jacobi;  // implicit: CG preconditioner
+  int solver_refactor_interval = 20;  // implicit, incomplete_cholesky: most solves on one factor (0: no limit)
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
   // Explicit treatment: mu_eq is clamped to this, Pa s. 0 = automatic: the larger of 0.125 h rho0 c0 / C (the

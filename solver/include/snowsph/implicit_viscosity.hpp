@@ -12,8 +12,10 @@
 // as the fluid particle's, so the pair coefficient is 2 mu_i.
 #pragma once
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "snowsph/config.hpp"
 #include "snowsph/kernel.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
@@ -24,33 +26,57 @@ struct ViscousSolveStats {
   int iterations = 0;
   double residual = 0;   // final max over components of |r_c| / |r0_c|, r0 the starting residual (see solve)
   bool converged = true;
+  bool factorized = false;    // incomplete_cholesky: this solve (re)built the factor
+  double factor_seconds = 0;  // of which spent assembling and factoring
 };
 
-// jacobi: z = D^-1 r (parallel). sgs: symmetric Gauss-Seidel, z = (D+U)^-1 D (D+L)^-1 r, one forward and one
-// backward sweep along the particle order (serial; no set-up, so nothing to amortise or rebuild).
-enum class Preconditioner { Jacobi, SymmetricGaussSeidel };
-
+// Preconditioners (config.hpp's Preconditioner):
+// jacobi: z = D^-1 r (parallel).
+// symmetric_gauss_seidel: z = (D+U)^-1 D (D+L)^-1 r, one forward and one backward sweep along the particle
+//   order (serial; no set-up, so nothing to amortise or rebuild).
+// incomplete_cholesky: the fluid-fluid matrix (wall terms on the diagonal) is assembled, scaled to unit
+//   diagonal and factored B ~ S^-1 L L^T S^-1 by Eigen's IncompleteCholesky (Lin & More 1999: as many entries
+//   per column of L as in B's, the largest kept), natural (cell) order. Cholesky, not Eigen's IncompleteLUT:
+//   L L^T is symmetric, as CG needs (an ILU's L U is not), and only one factor is stored. It is kept over later solves, and
+//   applied as z = W L^-T L^-1 W r with W = S D^-1/2 from the *current* diagonal D, so a stale factor still
+//   tracks mu_eq's changes in scale; any such z is a fixed SPD preconditioner, so CG stays valid. Rebuilt
+//   when the particle numbering changes (the generation passed to solve), the fluid count changes, after
+//   refactor_interval solves, or when a solve needed well over the iterations of the first solve on this
+//   factor. The unknowns are split into `blocks` contiguous ranges of the cell order, each factored alone
+//   (block Jacobi between them), so the triangular solves run one block per thread.
 class ImplicitViscositySolver {
  public:
-  explicit ImplicitViscositySolver(Preconditioner pc = Preconditioner::Jacobi) : pc_(pc) {}
+  explicit ImplicitViscositySolver(Preconditioner pc = Preconditioner::Jacobi);
+  ~ImplicitViscositySolver();
+  ImplicitViscositySolver(ImplicitViscositySolver&&) noexcept;
+  ImplicitViscositySolver& operator=(ImplicitViscositySolver&&) noexcept;
   void set_preconditioner(Preconditioner pc) { pc_ = pc; }
+  void set_refactor_interval(int solves) { refactor_interval_ = solves; }  // 0: no limit by count
+  void set_blocks(int blocks) { blocks_ = blocks < 1 ? 1 : blocks; }
   // Solves for the fluid velocities in v (in: right-hand side, the velocities after the explicit step; out:
   // the solution). Converged when every component's residual norm has fallen to tol times the largest starting
   // one; warm-started from v, the starting residual is the step's viscous impulse dt L v, so the impulse is
   // resolved to relative accuracy tol (floored at 1e-14 |M v|, so a fluid at rest needs no work).
+  // numbering: changes whenever the particles were renumbered since the last call (invalidates a factor).
   ViscousSolveStats solve(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                           const CubicSplineKernel& kernel, const std::vector<double>& mu,
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
-                          const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v);  // fluid: their indices
+                          const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,  // fluid: their indices
+                          std::uint64_t numbering = 0);
 
  private:
+  struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
   void apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, std::vector<Vec3>& out,
              int threads) const;
   void precondition(const Particles& P, const NeighborList& nl, int threads);  // z_ = M^-1 r_
+  void factorize(const Particles& P, const NeighborList& nl, std::uint64_t numbering);
+  void ic_apply(int threads);  // z_ = W L^-T L^-1 W r_, block by block
   Preconditioner pc_;
+  int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
   std::vector<double> coef_, diag_;
   std::vector<Vec3> b_, r_, z_, p_, q_;
+  std::unique_ptr<Factor> ic_;
 };
 
 }  // namespace snowsph

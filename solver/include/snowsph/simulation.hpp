@@ -89,6 +89,8 @@ class Simulation {
     std::int64_t steps = 0, solves = 0, iterations = 0, picard_passes = 0;
     int max_iterations = 0, max_picard_passes = 0;
     double last_residual = 0, max_residual = 0, seconds = 0;
+    std::int64_t factorizations = 0;  // incomplete_cholesky: factors built, and their seconds (within seconds)
+    double factor_seconds = 0;
   };
   const SolveStats& viscous_solve_stats() const { return solve_stats_; }
   // Wall seconds per phase since construction or reset_phase_times(), for `snowsph bench` (a few steady_clock
@@ -131,6 +133,7 @@ class Simulation {
   double skin_;
   std::vector<Vec3> x_built_;
   std::int64_t last_reorder_step_ = -1'000'000;
+  std::uint64_t numbering_ = 0;  // counts renumberings (the viscous solver refactors on a change)
   std::int64_t list_builds_ = 0;
   std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
   // The particles each loop visits: fluid plus the boundary particles some fluid can reach (or all), in index

@@ -1,0 +1,185 @@
+// The implicit viscous solve's preconditioners (implicit_viscosity.hpp): incomplete Cholesky against Jacobi
+// on one backward-Euler system, the factor's rebuild when the particles are renumbered, and a flowing run that
+// crosses renumberings.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+
+#include "scene_fixture.hpp"
+#include "snowsph/geometry.hpp"
+#include "snowsph/implicit_viscosity.hpp"
+#include "snowsph/simulation.hpp"
+
+using namespace snowsph;
+
+namespace {
+
+// One system (I - dt A) v* = v on the Kato snow cube at dx = 0.02 m (3,375 snow particles on a no-slip floor),
+// with mu spread over four decades (as mu_eq is between sheared and resting snow) and random velocities.
+struct Problem {
+  SolverConfig cfg;
+  Particles P;
+  NeighborhoodSearch search;
+  CubicSplineKernel kernel;
+  NeighborList nl;
+  std::vector<double> mu, rho;
+  std::vector<std::uint32_t> fluid;
+  std::vector<Vec3> v;
+
+  explicit Problem(const Scene& s)
+      : cfg(s.solver),
+        P(build_particles(s.solver, s.geometry)),
+        search(2.0 * s.solver.h() * 1.1, s.solver.domain, s.solver.periodic, s.solver.dim),
+        kernel(s.solver.h(), s.solver.dim) {
+    std::uint64_t seed = 12345;
+    auto uniform = [&seed] {  // deterministic LCG, [0, 1)
+      seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+      return static_cast<double>(seed >> 11) / 9007199254740992.0;
+    };
+    const std::size_t n = P.size();
+    mu.resize(n);
+    rho.assign(n, cfg.rho0);
+    v.assign(n, Vec3{});
+    for (std::size_t i = 0; i < n; ++i) {
+      mu[i] = std::pow(10.0, 4.0 * uniform());  // 1 .. 1e4 Pa s
+      if (P.is_fluid(i)) v[i] = Vec3{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
+    }
+    rebuild();
+  }
+  // Neighbour list and fluid indices for the current numbering.
+  void rebuild() {
+    std::vector<std::uint8_t> passive(P.size());
+    fluid.clear();
+    for (std::size_t i = 0; i < P.size(); ++i) {
+      passive[i] = !P.is_fluid(i);
+      if (P.is_fluid(i)) fluid.push_back(static_cast<std::uint32_t>(i));
+    }
+    search.update(P.x);
+    search.find_neighbors(P.x, nl, 2, nullptr, &passive);
+  }
+  // Renumbers every particle (reversed order) and its data, as Simulation::reorder_by_cell does.
+  void renumber() {
+    auto rev = [](auto& a) { std::reverse(a.begin(), a.end()); };
+    rev(P.x); rev(P.v); rev(P.rho); rev(P.mass); rev(P.kind); rev(P.id); rev(P.wall_normal); rev(P.wall_depth);
+    rev(mu); rev(rho); rev(v);
+    rebuild();
+  }
+  ViscousSolveStats solve(ImplicitViscositySolver& s, double tol, std::vector<Vec3>& out, std::uint64_t gen = 0) {
+    out = v;
+    return s.solve(P, nl, search, kernel, mu, rho, 1e-4, tol, 2000, 2, fluid, out, gen);
+  }
+  double max_change(const std::vector<Vec3>& a) const {  // max |a - v| over fluid
+    double m = 0;
+    for (const auto i : fluid) m = std::max(m, norm(a[i] - v[i]));
+    return m;
+  }
+  double max_diff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) const {
+    double m = 0;
+    for (const auto i : fluid) m = std::max(m, norm(a[i] - b[i]));
+    return m;
+  }
+};
+
+Scene cube() { return test::load_scene("snow-cube-rest-3d.json"); }
+
+}  // namespace
+
+TEST(ImplicitViscosity, IncompleteCholeskyMatchesJacobiInFewerIterations) {
+  Problem pb(cube());
+  ImplicitViscositySolver jac(Preconditioner::Jacobi), ic(Preconditioner::IncompleteCholesky);
+  ic.set_blocks(2);
+  std::vector<Vec3> vj, vi, vref;
+  // Reference: Jacobi CG converged far below the tolerance.
+  const auto ref = pb.solve(jac, 1e-12, vref);
+  ASSERT_TRUE(ref.converged);
+  const double dv = pb.max_change(vref);  // the viscous velocity change, m/s
+  ASSERT_GT(dv, 0.01);
+  const auto sj = pb.solve(jac, 1e-4, vj);
+  const auto si = pb.solve(ic, 1e-4, vi);
+  std::printf("cube dx 0.02 m, mu 1..1e4 Pa s: CG iterations to 1e-4: jacobi %d, incomplete_cholesky %d (factored "
+              "%d, %.3f s); error vs reference / max dv: jacobi %.2e, ic %.2e\n",
+              sj.iterations, si.iterations, si.factorized, si.factor_seconds, pb.max_diff(vj, vref) / dv,
+              pb.max_diff(vi, vref) / dv);
+  ASSERT_TRUE(sj.converged);
+  ASSERT_TRUE(si.converged);
+  EXPECT_TRUE(si.factorized);
+  EXPECT_LE(si.iterations, sj.iterations);
+  // Both resolve the velocity change to about the tolerance (the residual is 1e-4 of the starting one).
+  EXPECT_LT(pb.max_diff(vj, vref), 1e-3 * dv);
+  EXPECT_LT(pb.max_diff(vi, vref), 1e-3 * dv);
+  // Converged tightly, the two preconditioners give one answer.
+  const auto ti = pb.solve(ic, 1e-12, vi);
+  ASSERT_TRUE(ti.converged);
+  EXPECT_FALSE(ti.factorized);  // the factor from the first solve is reused
+  EXPECT_LT(pb.max_diff(vi, vref), 1e-9 * dv);
+}
+
+TEST(ImplicitViscosity, FactorIsRebuiltWhenParticlesAreRenumbered) {
+  Problem pb(cube());
+  ImplicitViscositySolver ic(Preconditioner::IncompleteCholesky), stale(Preconditioner::IncompleteCholesky);
+  ic.set_blocks(2);
+  stale.set_blocks(2);
+  std::vector<Vec3> out;
+  ASSERT_TRUE(pb.solve(ic, 1e-4, out, 0).factorized);
+  ASSERT_TRUE(pb.solve(stale, 1e-4, out, 0).factorized);
+  pb.renumber();
+  // A new numbering: the solver refactors and then does exactly what a fresh solver does.
+  std::vector<Vec3> fresh_out;
+  ImplicitViscositySolver fresh(Preconditioner::IncompleteCholesky);
+  fresh.set_blocks(2);
+  const auto sf = pb.solve(fresh, 1e-4, fresh_out, 1);
+  const auto sr = pb.solve(ic, 1e-4, out, 1);
+  EXPECT_TRUE(sr.factorized);
+  EXPECT_EQ(sr.iterations, sf.iterations);
+  EXPECT_EQ(pb.max_diff(out, fresh_out), 0.0);
+  // Told nothing changed, a solver keeps the factor in the old numbering: still a valid (SPD) preconditioner,
+  // so CG converges to the same answer, but in more iterations.
+  std::vector<Vec3> stale_out;
+  const auto ss = pb.solve(stale, 1e-4, stale_out, 0);
+  std::printf("after renumbering: refactored %d iterations, stale factor %d\n", sr.iterations, ss.iterations);
+  EXPECT_FALSE(ss.factorized);
+  ASSERT_TRUE(ss.converged);
+  EXPECT_GT(ss.iterations, sr.iterations);
+  EXPECT_LT(pb.max_diff(stale_out, out), 1e-3 * pb.max_change(out));
+}
+
+TEST(ImplicitViscosity, FlowingRunWithRefactoringMatchesJacobi) {
+  // The 60 deg incline accelerates to 0.45 m/s in 0.15 s: the neighbour list is rebuilt some 30 times, so
+  // the factor goes stale as its pattern drifts, and is rebuilt by count or when the iterations rise.
+  auto run = [](const char* pc) {
+    const Scene s = test::load_scene("incline-60-2d.json",
+                                     {{"material", {{"solver_preconditioner", pc}, {"solver_tolerance", 1e-6}}}});
+    Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+    while (sim.time() < 0.15) EXPECT_TRUE(sim.step());
+    return sim;
+  };
+  const Simulation j = run("jacobi"), ic = run("incomplete_cholesky");
+  const auto& sj = j.viscous_solve_stats();
+  const auto& si = ic.viscous_solve_stats();
+  std::printf("incline 60, 0.15 s: %lld steps, %lld list builds; CG it/solve jacobi %.1f, ic %.1f; %lld factorisations\n",
+              static_cast<long long>(ic.steps()), static_cast<long long>(ic.neighbor_list_builds()),
+              static_cast<double>(sj.iterations) / sj.solves, static_cast<double>(si.iterations) / si.solves,
+              static_cast<long long>(si.factorizations));
+  ASSERT_EQ(j.steps(), ic.steps());
+  EXPECT_GE(si.factorizations, 2);
+  EXPECT_LT(si.iterations, sj.iterations);
+  // Same trajectory: mean along-slope velocity and every particle's speed agree to solver accuracy.
+  double vj = 0, vi = 0, worst = 0;
+  std::vector<Vec3> by_id(j.particles().size());
+  for (std::size_t i = 0; i < j.particles().size(); ++i) by_id[j.particles().id[i]] = j.particles().v[i];
+  std::size_t nf = 0;
+  for (std::size_t i = 0; i < ic.particles().size(); ++i) {
+    if (!ic.particles().is_fluid(i)) continue;
+    const Vec3 a = ic.particles().v[i], b = by_id[ic.particles().id[i]];
+    vi += a.x; vj += b.x; ++nf;
+    worst = std::max(worst, norm(a - b));
+  }
+  vi /= nf; vj /= nf;
+  std::printf("mean along-slope speed: jacobi %.6f m/s, ic %.6f m/s; worst particle difference %.2e m/s\n", vj, vi, worst);
+  EXPECT_GT(vj, 0.1);
+  EXPECT_LT(std::abs(vi - vj), 1e-4 * vj);
+  EXPECT_LT(worst, 1e-3 * vj);
+}
