@@ -125,8 +125,8 @@ std::string fmt_m(double v) { char b[32]; std::snprintf(b, sizeof b, "%.3g M", v
 
 void print_cases(const std::vector<Case>& cases, const Figures floor[2], double steps_per_build) {
   std::printf("\n== Rates (p-steps/s: all particles x steps / s; fluid: fluid particles only) ==\n");
-  std::printf("%-26s %3s %9s %8s %7s %6s %5s %9s %10s %10s %10s %5s\n", "case", "thr", "particles", "fluid",
-              "neigh/p", "list/p", "steps", "step_ms", "p-steps/s", "fluid p/s", "flowing*", "load");
+  std::printf("%-26s %3s %9s %8s %7s %6s %5s %9s %8s %10s %10s %10s %5s\n", "case", "thr", "particles", "fluid",
+              "neigh/p", "list/p", "steps", "step_ms", "cpu_ms", "p-steps/s", "fluid p/s", "flowing*", "load");
   for (const auto& c : cases)
     for (int k = 0; k < 2; ++k) {
       const Figures& f = c.t[k];
@@ -135,14 +135,16 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
       // Flowing: the timed steps' list builds replaced by one per steps_per_build steps (measured in motion).
       const double flow = st - get(f, "builds") * get(f, "build_s") / std::max(1.0, get(f, "steps")) +
                           (steps_per_build > 0 ? get(f, "build_s") / steps_per_build : 0);
-      std::printf("%-26s %3d %9.0f %8.0f %7.1f %6.1f %5.0f %9.2f %10s %10s %10s %5.2f\n", c.name.c_str(), k + 1, n,
+      std::printf("%-26s %3d %9.0f %8.0f %7.1f %6.1f %5.0f %9.2f %8.2f %10s %10s %10s %5.2f\n", c.name.c_str(), k + 1, n,
                   get(f, "fluid"), get(f, "mean_neighbors"), get(f, "list_entries") / n, get(f, "steps"), 1e3 * st,
+                  1e3 * get(f, "cpu_step_s"),
                   fmt_m(n / st).c_str(), fmt_m(get(f, "fluid") / st).c_str(), fmt_m(n / flow).c_str(), get(f, "load"));
     }
   if (steps_per_build <= 0) std::printf("* flowing: not estimated (section 'flow' not run)\n");
   else std::printf("* flowing: the timed steps' list builds replaced by one build (timed separately) every %.2f steps,\n"
               "  the rate measured on the dam break in motion; the timed steps start from rest, when the list is\n"
-              "  almost never rebuilt.\n", steps_per_build);
+              "  almost never rebuilt. cpu_ms: CPU time per step, all threads (1 thread: about the wall time alone).\n",
+              steps_per_build);
 
   std::printf("\n== Split of a step (ms per step; %% of the step), list build (ms each), outputs amortised ==\n");
   std::printf("%-26s %3s %15s %15s %15s %15s %15s %15s %9s %6s\n", "case", "thr", "neighbours", "density/grad",
