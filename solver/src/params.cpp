@@ -67,7 +67,7 @@ const ParamSpec kParams[] = {
    "implicit bingham: Picard passes stop once the velocities change by less than this, relative; 0 = always the most."},
   {"/material/solver_preconditioner", T::String, "", "\"jacobi\"", 0, 0, false,
    "jacobi,symmetric_gauss_seidel,incomplete_cholesky", nullptr,
-   "implicit: jacobi (parallel), symmetric_gauss_seidel (fewer iterations, serial sweeps) or incomplete_cholesky (fewest; factor kept over solves, one block per thread)."},
+   "implicit: jacobi (parallel), symmetric_gauss_seidel (fewer iterations, serial sweeps) or incomplete_cholesky (fewest; factor kept over solves, serial triangular solves)."},
   {"/material/solver_refactor_interval", T::Integer, "-", "20", 0, 100000, false, nullptr, nullptr,
    "implicit, incomplete_cholesky: most solves on one factor (also rebuilt at renumbering or when iterations double); 0 = no limit."},
   {"/material/viscosity_cap", T::Number, "Pa s", "0", 0, 1e9, false, nullptr, nullptr,

@@ -60,7 +60,7 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   skin_ = 2.0 * cfg.h() * kSkinFraction;
   viscous_solver_.set_preconditioner(cfg.material.solver_preconditioner);
   viscous_solver_.set_refactor_interval(cfg.material.solver_refactor_interval);
-  viscous_solver_.set_blocks(threads_);
+  viscous_solver_.set_blocks(1);  // one factor: 2 blocks cost iterations and gained no time (docs/validation.md)
   for (auto& x : P_.x) x = search_.wrap(x);
   passive_.resize(P_.size());
   for (std::size_t i = 0; i < P_.size(); ++i) passive_[i] = P_.kind[i] != Kind::Fluid;

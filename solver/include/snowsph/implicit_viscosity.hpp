@@ -42,8 +42,9 @@ struct ViscousSolveStats {
 //   tracks mu_eq's changes in scale; any such z is a fixed SPD preconditioner, so CG stays valid. Rebuilt
 //   when the particle numbering changes (the generation passed to solve), the fluid count changes, after
 //   refactor_interval solves, or when a solve needed well over the iterations of the first solve on this
-//   factor. The unknowns are split into `blocks` contiguous ranges of the cell order, each factored alone
-//   (block Jacobi between them), so the triangular solves run one block per thread.
+//   factor. The unknowns may be split into `blocks` contiguous ranges of the cell order, each factored
+//   alone (block Jacobi between them), so the triangular solves run one block per thread; the Simulation
+//   uses one block, since 2 cost iterations and gained no time on 2 threads (docs/validation.md).
 class ImplicitViscositySolver {
  public:
   explicit ImplicitViscositySolver(Preconditioner pc = Preconditioner::Jacobi);
