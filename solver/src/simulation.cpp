@@ -72,7 +72,12 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
   const std::size_t n = P_.size();
   if (!force && x_built_.size() == n) {
     double dmax2 = 0;
-    const double lim2 = 0.25 * skin_ * skin_;
+    // A list is rebuilt once some particle has moved half the skin. Renumbering is only allowed at the start of
+    // a step, yet most rebuilds fall inside it (after the predictor, or before the implicit solve), so an
+    // implicit run would never renumber after step 0 and its memory order would decay. When a renumbering is
+    // due, rebuild at a quarter of the skin instead: the rebuild comes a little early, at a step start.
+    const bool reorder_due = allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval;
+    const double lim2 = (reorder_due ? 0.0625 : 0.25) * skin_ * skin_;
 #pragma omp parallel for num_threads(threads_) reduction(max : dmax2)
     for (std::size_t i = 0; i < n; ++i) {
       if (!P_.is_fluid(i)) continue;
