@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "cli.hpp"
+#include "snowsph/error_estimate.hpp"
 #include "snowsph/params.hpp"
 #include "snowsph/run.hpp"
 #include "snowsph/scene_json.hpp"
@@ -101,14 +102,30 @@ int cmd_run(const std::vector<std::string>& args) {
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
   const RunResult res = run_scene(*scene, opt);
+  nlohmann::json summary = run_summary(*scene, res, threads);
+  if (scene->run.error_estimate && res.status == RunStatus::Completed) {
+    std::cerr << "snowsph: error estimate: the same scene at 2 dx and 4 dx\n";
+    summary["error_estimate"] = run_error_estimate(load->normalised, res, opt);
+  }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  write_json_file(std::filesystem::path(out) / "summary.json", run_summary(*scene, res, threads));
+  write_json_file(std::filesystem::path(out) / "summary.json", summary);
   std::cout << "snowsph: " << to_string(res.status) << " - " << res.steps << " steps to t = " << res.sim_time
             << " s in " << res.wall_seconds << " s wall (" << res.fluid_particles << " fluid + "
             << res.boundary_particles << " boundary particles, " << threads << " threads)\n";
   if (res.diagnostic) std::cout << "snowsph: " << res.diagnostic->message() << "\n";
   if (!res.limit_message.empty()) std::cout << "snowsph: " << res.limit_message << "\n";
+  if (summary.contains("error_estimate")) {
+    const auto& e = summary["error_estimate"];
+    auto v = [&](const char* k, const char* unit) {
+      return e[k].is_number() ? std::to_string(e[k].get<double>()) + unit : std::string("n/a");
+    };
+    std::cout << "snowsph: error estimate: run-out " << v("runout_m", " m") << ", at 2 dx " << v("runout_2dx_m", " m")
+              << ", at 4 dx " << v("runout_4dx_m", " m") << "; observed order " << v("observed_order", "")
+              << ", Richardson run-out " << v("richardson_runout_m", " m")
+              << (e["order_note"].get<std::string>().empty() ? "" : " (" + e["order_note"].get<std::string>() + ")")
+              << "; " << v("extra_wall_seconds", " s") << " extra wall\n";
+  }
   std::cout << "snowsph: wrote " << out << "/summary.json, " << out << "/series.csv";
   if (!res.frames.empty()) std::cout << ", " << out << "/frames.pvd (" << res.frames.size() << " frames; open in ParaView)";
   std::cout << "\n";

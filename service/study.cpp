@@ -436,22 +436,30 @@ void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>
       for (const auto& n : notes) md << "- " << md_cell(n) << "\n";
     }
   }
-  md << "\n![work-precision](work-precision.svg)\n";
+  md << "\n![work-precision: error against wall time](work-precision.svg)\n\n"
+        "![work-precision: error against CPU time](work-precision-cpu.svg)\n";
   write_text(out / "study.md", md.str());
 
-  // work-precision.svg
-  std::vector<PlotLine> lines;
-  for (const Case& c : s.cases) {
-    if (c.error == ErrorKind::None) continue;
-    for (const Variant& v : c.variants) {
-      PlotLine L{c.variants.size() > 1 ? c.name + " / " + v.name : c.name, {}};
-      for (const Row& r : rows)
-        if (r.case_name == c.name && r.variant == v.name && r.error && *r.error > 0 && r.wall > 0)
-          L.points.emplace_back(r.wall, *r.error);
-      if (!L.points.empty()) lines.push_back(std::move(L));
+  // work-precision.svg (wall time, as asked) and work-precision-cpu.svg (CPU time: on a shared machine the
+  // wall time of a run depends on the load, its CPU time much less).
+  for (const bool cpu : {false, true}) {
+    std::vector<PlotLine> lines;
+    for (const Case& c : s.cases) {
+      if (c.error == ErrorKind::None) continue;
+      for (const Variant& v : c.variants) {
+        PlotLine L{c.variants.size() > 1 ? c.name + " / " + v.name : c.name, {}};
+        for (const Row& r : rows) {
+          const double w = cpu ? r.cpu : r.wall;
+          if (r.case_name == c.name && r.variant == v.name && r.error && *r.error > 0 && w > 0)
+            L.points.emplace_back(w, *r.error);
+        }
+        if (!L.points.empty()) lines.push_back(std::move(L));
+      }
     }
+    write_text(out / (cpu ? "work-precision-cpu.svg" : "work-precision.svg"),
+               work_precision_svg("Work-precision: " + s.name + (cpu ? " (CPU time)" : ""), lines,
+                                  cpu ? "CPU time per run (s)" : "wall time per run (s)"));
   }
-  write_text(out / "work-precision.svg", work_precision_svg("Work-precision: " + s.name, lines));
 }
 
 }  // namespace
@@ -555,9 +563,12 @@ json run_study(const Study& s, const RunOptions& opt) {
                                                {"exit_code", r.exit_code}});
           }
           read_summary(dir, r);
-          if (opt.verbose)
-            std::cerr << (r.reused ? "(resumed) " : "") << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
-          if (r.outcome == "cancelled" || (opt.cancel && opt.cancel->load())) stopped = true;
+          if (opt.verbose && r.reused)
+            std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
+                      << " ... (resumed) ";
+          if (opt.verbose) std::cerr << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
+          // Only the study's own interruption stops it; a child cancelled by someone else is an outcome.
+          if (opt.cancel && opt.cancel->load()) stopped = true;
         }
         if (opt.verbose && r.outcome == "rejected" && !r.reused)
           std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])

@@ -85,8 +85,9 @@ nlohmann::json run_study(const Study& s, const RunOptions& opt);
 // The work-precision diagram (study_plot.cpp): log-log error against wall time, one polyline per line.
 struct PlotLine {
   std::string label;
-  std::vector<std::pair<double, double>> points;  // (wall seconds, error), in ladder order
+  std::vector<std::pair<double, double>> points;  // (seconds, error), in ladder order
 };
-std::string work_precision_svg(const std::string& title, const std::vector<PlotLine>& lines);
+std::string work_precision_svg(const std::string& title, const std::vector<PlotLine>& lines,
+                               const std::string& x_label = "wall time per run (s)");
 
 }  // namespace snowsph::study

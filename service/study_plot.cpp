@@ -44,7 +44,8 @@ const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
 
 }  // namespace
 
-std::string work_precision_svg(const std::string& title, const std::vector<PlotLine>& lines) {
+std::string work_precision_svg(const std::string& title, const std::vector<PlotLine>& lines,
+                               const std::string& x_label) {
   const double W = 820, H = 540, left = 80, right = 270, top = 46, bottom = 64;
   const double pw = W - left - right, ph = H - top - bottom;
   std::ostringstream o;
@@ -92,7 +93,7 @@ std::string work_precision_svg(const std::string& title, const std::vector<PlotL
   for (int e = y0; e <= y1; ++e)
     o << "<text x=\"" << left - 6 << "\" y=\"" << Y(std::pow(10.0, e)) + 4 << "\" text-anchor=\"end\">"
       << decade_label(e) << "</text>\n";
-  o << "<text x=\"" << left + pw / 2 << "\" y=\"" << H - 18 << "\" text-anchor=\"middle\">wall time per run (s)</text>\n"
+  o << "<text x=\"" << left + pw / 2 << "\" y=\"" << H - 18 << "\" text-anchor=\"middle\">" << esc(x_label) << "</text>\n"
     << "<text transform=\"translate(20," << top + ph / 2 << ") rotate(-90)\" text-anchor=\"middle\">"
        "error (dimensionless; see study.md)</text>\n";
   // Lines, markers, legend.
@@ -105,7 +106,7 @@ std::string work_precision_svg(const std::string& title, const std::vector<PlotL
     o << "\"/>\n";
     for (const auto& [x, y] : lines[k].points)
       o << "<circle cx=\"" << X(x) << "\" cy=\"" << Y(y) << "\" r=\"4\" fill=\"" << col << "\"><title>"
-        << esc(lines[k].label) << ": wall " << x << " s, error " << y << "</title></circle>\n";
+        << esc(lines[k].label) << ": " << x << " s, error " << y << "</title></circle>\n";
     o << "</g>\n";
     const double ly = top + 10 + 20 * k;
     o << "<line x1=\"" << left + pw + 16 << "\" y1=\"" << ly << "\" x2=\"" << left + pw + 44 << "\" y2=\"" << ly

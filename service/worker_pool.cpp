@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "snowsph/error_estimate.hpp"
 #include "snowsph/scene_json.hpp"
 #include "snowsph/store/error.hpp"
 #include "snowsph/store/sha256.hpp"
@@ -171,10 +172,21 @@ void WorkerPool::run_job(store::JobStore& st, const store::JobRecord& job) {
     };
 
     const RunResult res = run_scene(scene, opt);
-    const json summary = run_summary(scene, res, opt.threads);
+    json summary = run_summary(scene, res, opt.threads);
+    // The resolution error estimate (error_estimate.hpp): the same scene at 2 dx and 4 dx, as `snowsph run`.
+    if (scene.run.error_estimate && res.status == RunStatus::Completed) {
+      try {
+        st.update_progress(id, 100, "error estimate: the scene at 2 dx and 4 dx", res.sim_time, res.steps,
+                           res.wall_seconds, std::nullopt);
+      } catch (const store::StoreError&) {
+      }
+      summary["error_estimate"] = run_error_estimate(load.normalised, res, opt);
+    }
     write_json_file(dir / "summary.json", summary);
+    // Cancelled (DELETE or shutdown) during the estimate: as a cancelled run.
+    const RunStatus status = res.status == RunStatus::Completed && entry->cancel.load() ? RunStatus::Cancelled : res.status;
 
-    switch (res.status) {
+    switch (status) {
       case RunStatus::Completed: {
         if (!res.frames.empty()) {
           std::vector<std::string> files{"frames.pvd"};

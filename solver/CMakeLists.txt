@@ -29,5 +29,6 @@ add_library(snowsph_io STATIC
   src/map_outputs.cpp
   src/run.cpp
   src/verification.cpp
+  src/error_estimate.cpp
 )
 target_link_libraries(snowsph_io PUBLIC snowsph_core nlohmann_json::nlohmann_json)

@@ -568,6 +568,21 @@ function findErrorEstimate(res) {
   return null;
 }
 
+// summary.json "error_estimate" (scene key error_estimate: the run repeated at 2 dx and 4 dx), shown beside
+// the run-out: the coarse run-outs, their difference, and the Richardson estimate with the observed order.
+function errorEstimateRows(e) {
+  if (!e || typeof e !== 'object' || !Array.isArray(e.levels) || e.levels.length === 0) return [];
+  const num = (v) => (isNum(v) ? fmt(v) : '—');
+  const sign = (v) => (isNum(v) ? (v >= 0 ? '+' : '') + fmt(v) : '—');
+  return [
+    ['… at 2·dx / 4·dx', `${num(e.runout_2dx_m)} / ${num(e.runout_4dx_m)} (dx − 2·dx: ${sign(e.runout_difference_m)})`, 'm', 'error_estimate_runout'],
+    ['… resolution-converged (Richardson)', isNum(e.richardson_runout_m)
+      ? `${fmt(e.richardson_runout_m)} (observed order p = ${fmt(e.observed_order)})`
+      : `not estimated${e.order_note ? ': ' + e.order_note : ''}`, isNum(e.richardson_runout_m) ? 'm' : '', 'error_estimate_richardson'],
+    ['… cost of the estimate', `${fmtDuration(e.extra_wall_seconds)}${isNum(e.extra_cost_fraction) ? ` (+${fmt(e.extra_cost_fraction * 100)} %)` : ''}`, '', 'error_estimate_cost'],
+  ];
+}
+
 function summaryTables(res) {
   const av = res.avalanche;
   const out = [];
@@ -575,6 +590,7 @@ function summaryTables(res) {
     const d = av.deposit ?? {}, m = av.mass ?? {};
     out.push(table([
       ['Run-out (front s, 99th pct)', fmt(av.runout_m), 'm', 'runout_m'],
+      ...errorEstimateRows(res.error_estimate),
       ['Run-out beyond the slope foot', fmt(av.runout_from_foot_m), 'm', 'runout_from_foot_m'],
       ['Farthest particle s', fmt(av.front_max_m), 'm'],
       ['Stop time', av.stop_time_s === null ? 'not stopped' : fmt(av.stop_time_s), av.stop_time_s === null ? '' : 's', 'stop_time_s'],
@@ -611,7 +627,7 @@ function summaryTables(res) {
     ['Threads', fmt(res.threads)],
     ['Particle-steps per second', fmtRate(res.particle_steps_per_second)],
     !av ? ['Mass initial → final', `${fmt(res.mass?.initial_kg)} → ${fmt(res.mass?.final_kg)}`, 'kg'] : null,
-    est ? ['Error estimate', typeof est[1] === 'object' ? Object.entries(est[1]).map(([k, v]) => `${k}: ${fmt(v)}`).join(', ') : fmt(est[1]), '', 'error_estimate'] : null,
+    est && est[0] !== 'error_estimate' ? ['Error estimate', typeof est[1] === 'object' ? Object.entries(est[1]).map(([k, v]) => `${k}: ${fmt(v)}`).join(', ') : fmt(est[1]), '', 'error_estimate'] : null,
   ], 'Run'));
   out.push(table([
     ['Material', s.material ?? '—'],

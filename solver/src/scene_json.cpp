@@ -406,6 +406,7 @@ SceneLoad parse_scene(const json& doc) {
   s.run.frame_interval = r.number("/output/frame_interval", 0.05);
   s.run.max_steps = static_cast<std::int64_t>(r.number("/limits/max_steps", 1e7));
   s.run.max_wall_seconds = r.number("/limits/max_wall_seconds", 3600);
+  if (const json ee = r.get("/error_estimate"); ee.is_boolean()) s.run.error_estimate = ee.get<bool>();
   c.dx = r.number("/resolution/dx", 0.01);
   c.h_factor = r.number("/resolution/h_factor", 1.3);
   c.rho0 = r.number("/fluid/rho0", 1000);
@@ -454,6 +455,8 @@ SceneLoad parse_scene(const json& doc) {
   c.density_ratio_min = r.number("/stability/density_ratio_min", 0.8);
   c.density_ratio_max = r.number("/stability/density_ratio_max", 1.25);
   const bool has_flume = r.present("/flume") && r.get("/flume").is_object();
+  if (s.run.error_estimate && !has_flume)
+    r.fail("/error_estimate", r.at("/error_estimate"), "needs a flume scene (it estimates the run-out's resolution error)");
   if (!has_flume) {
     if (!r.present("/domain")) r.fail("/domain", nullptr, "required object is missing (unless a flume is given)");
     else {

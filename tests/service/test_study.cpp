@@ -127,6 +127,7 @@ TEST(Study, TinyStudyRunsAndRecordsEveryOutcome) {
   const std::string svg = slurp(d / "out/work-precision.svg");
   EXPECT_EQ(xml_problem(svg), "");
   EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  EXPECT_EQ(xml_problem(slurp(d / "out/work-precision-cpu.svg")), "");
   const std::string md = slurp(d / "out/study.md");
   EXPECT_NE(md.find("| default | 0.025 | completed |"), std::string::npos) << md;
   EXPECT_NE(md.find("/fluid/gamma"), std::string::npos);

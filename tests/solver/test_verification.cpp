@@ -1,10 +1,14 @@
 // The shared error norms and analytic solutions (verification.hpp) and the observed order / Richardson
-// estimate (convergence.hpp) on inputs whose answers are known.
+// estimate (convergence.hpp) on inputs whose answers are known; the per-job error estimate (error_estimate.hpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 
 #include "snowsph/convergence.hpp"
+#include "snowsph/error_estimate.hpp"
+#include "snowsph/scene_json.hpp"
 #include "snowsph/verification.hpp"
 
 using namespace snowsph;
@@ -73,7 +77,7 @@ TEST(Verification, Norms) {
   EXPECT_NEAR(*hydrostatic_pressure_error(x, p1, 1, 0.5, 1000, 9.81, 0.04), 0.01, 1e-12);
   EXPECT_FALSE(relative_l2({1.0}, {0.0}));
   // Front RMS: a series equal to the table gives 0; one offset by 0.1 gives 0.1; a short series none.
-  const Table ref{{1.0, 1.5}, {2.0, 2.5}};
+  const Table ref{{1.0, 1.5}, {2.0, 2.0}};
   const std::vector<double> t{0.0, 0.5, 1.0, 1.5}, Z{1.0, 1.5, 2.0, 2.5}, Z1{1.1, 1.6, 2.1, 2.6};
   EXPECT_NEAR(*front_rms_error(t, Z, ref, 2.0).value, 0.0, 1e-12);   // T = 2 t
   EXPECT_NEAR(*front_rms_error(t, Z1, ref, 2.0).value, 0.1, 1e-12);
@@ -86,4 +90,47 @@ TEST(Verification, MartinMoyceTableReads) {
   ASSERT_EQ(t.size(), 15u);
   EXPECT_GT(t.front().first, 0.4);
   EXPECT_LT(t.back().first, 3.4);
+}
+
+// The per-job error estimate on a small flume (seconds): three levels dx, 2 dx, 4 dx, their run-outs and
+// differences, the cost, and the order/Richardson pair either both given or both null with a reason.
+TEST(ErrorEstimate, SmallFlumeThreeLevels) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  nlohmann::json doc = nlohmann::json::parse(f);
+  doc.merge_patch({{"end_time", 0.8}, {"resolution", {{"dx", 0.04}}}, {"error_estimate", true},
+                   {"output", {{"interval", 0.02}, {"frame_interval", 0}}},
+                   {"flume", {{"slope_length", 1.2}, {"runout_length", 0.8}, {"width", 0.8},
+                              {"release", {{"size", {0.24, 0.24, 0.24}}, {"height", 0.3}}}}}});
+  const SceneLoad load = parse_scene(doc);
+  ASSERT_TRUE(load.ok()) << format_violations(load.violations);
+  EXPECT_TRUE(load.scene->run.error_estimate);
+  EXPECT_EQ(load.normalised["error_estimate"], true);
+  RunOptions opt;
+  const RunResult fine = run_scene(*load.scene, opt);
+  ASSERT_EQ(fine.status, RunStatus::Completed);
+  const nlohmann::json e = run_error_estimate(load.normalised, fine, opt);
+  std::printf("error estimate: %s\n", e.dump().c_str());
+  ASSERT_EQ(e["levels"].size(), 3u);
+  EXPECT_DOUBLE_EQ(e["levels"][0]["dx_m"].get<double>(), 0.04);
+  EXPECT_DOUBLE_EQ(e["levels"][1]["dx_m"].get<double>(), 0.08);
+  EXPECT_DOUBLE_EQ(e["levels"][2]["dx_m"].get<double>(), 0.16);
+  EXPECT_EQ(e["runout_m"].get<double>(), fine.avalanche->runout_m);
+  EXPECT_EQ(e["levels"][1]["status"], "completed") << e["levels"][1]["message"];
+  ASSERT_TRUE(e["runout_2dx_m"].is_number());
+  EXPECT_NEAR(e["runout_difference_m"].get<double>(), e["runout_m"].get<double>() - e["runout_2dx_m"].get<double>(), 1e-12);
+  // A coarse level has fewer particles and costs less than the run itself.
+  EXPECT_LT(e["levels"][1]["fluid_particles"].get<double>(), 0.2 * fine.fluid_particles);
+  EXPECT_GT(e["extra_wall_seconds"].get<double>(), 0);
+  EXPECT_EQ(e["observed_order"].is_number(), e["richardson_runout_m"].is_number());
+  if (!e["observed_order"].is_number()) EXPECT_FALSE(e["order_note"].get<std::string>().empty());
+  EXPECT_EQ(e.dump().find("NaN"), std::string::npos);
+}
+
+TEST(ErrorEstimate, NeedsAFlume) {
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/still-water-2d.json");
+  nlohmann::json doc = nlohmann::json::parse(f);
+  doc["error_estimate"] = true;
+  const SceneLoad load = parse_scene(doc);
+  ASSERT_FALSE(load.ok());
+  EXPECT_EQ(load.violations[0].pointer, "/error_estimate");
 }

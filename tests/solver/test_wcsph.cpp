@@ -6,6 +6,7 @@
 
 #include "scene_fixture.hpp"
 #include "snowsph/simulation.hpp"
+#include "snowsph/verification.hpp"
 
 using namespace snowsph;
 using snowsph::test::load_scene;
@@ -32,19 +33,18 @@ StillWaterResult still_water(const std::string& scene_file) {
     if (sim.time() >= next) { ke.push_back(sim.kinetic_energy()); next += s.run.output_interval; }
   }
   const auto& P = sim.particles();
-  double num = 0, den = 0;
   const std::vector<double> pressure = sim.pressure();
+  std::vector<Vec3> x;
+  std::vector<double> p;
   for (std::size_t i = 0; i < P.size(); ++i) {
     if (!P.is_fluid(i)) continue;
     for (int a = 0; a < s.solver.dim; ++a)  // the first boundary row lies dx/2 outside each wall face
       if (P.x[i][a] < tank.min[a] - 0.5 * dx || P.x[i][a] > tank.max[a] + 0.5 * dx) r.crossed = true;
-    const double depth = H - P.x[i][up];
-    if (depth < 2 * dx) continue;
-    const double expect = s.solver.rho0 * g * depth;
-    num += std::pow(pressure[i] - expect, 2);
-    den += expect * expect;
+    x.push_back(P.x[i]);
+    p.push_back(pressure[i]);
   }
-  r.pressure_l2 = std::sqrt(num / den);
+  // The same norm as `snowsph study`'s still_water_pressure (verification.hpp): fluid deeper than 2 dx.
+  r.pressure_l2 = hydrostatic_pressure_error(x, p, up, H, s.solver.rho0, g, 2 * dx).value_or(INFINITY);
   const std::size_t q = ke.size() / 4;
   for (std::size_t k = 0; k < q; ++k) { r.ke_first_quarter += ke[k] / q; r.ke_last_quarter += ke[ke.size() - 1 - k] / q; }
   r.mass1 = sim.total_mass();
@@ -69,16 +69,19 @@ TEST(StillWater, Hydrostatic2D) { check_still_water("still-water-2d.json", "2-D"
 TEST(StillWater, Hydrostatic3D) { check_still_water("still-water-3d.json", "3-D"); }
 
 namespace {
-// RMS of (Z_sph - Z_ref) over the Martin & Moyce front table, for a column of width a.
+// RMS of (Z_sph - Z_ref) over the Martin & Moyce front table, for a column of width a: the norm of
+// `snowsph study`'s dambreak_martin_moyce (verification.hpp).
 double front_rms(const RunResult& res, double a, double g, const char* table = "martin-moyce-1952-front.csv") {
-  double s = 0;
-  const auto ref = snowsph::test::reference_table(table);
-  for (const auto& [T, Z] : ref) {
-    const double t = T / std::sqrt(2 * g / a);
-    const double z = snowsph::test::series_at(res.series, "front_Z", t);
-    s += (z - Z) * (z - Z);
-  }
-  return std::sqrt(s / ref.size());
+  std::vector<double> t, Z;
+  for (const auto& row : res.series)
+    for (const auto& [k, v] : row) {
+      if (k == "t_s") t.push_back(v);
+      if (k == "front_Z") Z.push_back(v);
+    }
+  const ErrorValue e = front_rms_error(t, Z, read_reference_table(std::string(SNOWSPH_TEST_DATA) + "/" + table),
+                                       std::sqrt(2 * g / a));
+  EXPECT_TRUE(e.value) << e.reason;
+  return e.value.value_or(INFINITY);
 }
 }  // namespace
 

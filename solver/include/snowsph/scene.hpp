@@ -16,6 +16,7 @@ struct RunControl {
   double frame_interval = 0.05;       // VTK frame spacing, s; 0 writes no frames
   std::int64_t max_steps = 10'000'000;  // hard cap: a run never hangs
   double max_wall_seconds = 3600;     // hard cap on wall-clock time, s
+  bool error_estimate = false;        // also run at 2 dx and 4 dx (error_estimate.hpp); flume scenes only
 };
 
 // Case metrics written with every series row and in the summary.
