@@ -46,7 +46,7 @@ const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
 
 std::string work_precision_svg(const std::string& title, const std::vector<PlotLine>& lines,
                                const std::string& x_label) {
-  const double W = 820, H = 540, left = 80, right = 270, top = 46, bottom = 64;
+  const double W = 880, H = 540, left = 80, right = 330, top = 46, bottom = 64;  // right: the legend
   const double pw = W - left - right, ph = H - top - bottom;
   std::ostringstream o;
   o.precision(6);
