@@ -122,7 +122,9 @@ TEST(ErrorEstimate, SmallFlumeThreeLevels) {
   EXPECT_LT(e["levels"][1]["fluid_particles"].get<double>(), 0.2 * fine.fluid_particles);
   EXPECT_GT(e["extra_wall_seconds"].get<double>(), 0);
   EXPECT_EQ(e["observed_order"].is_number(), e["richardson_runout_m"].is_number());
-  if (!e["observed_order"].is_number()) EXPECT_FALSE(e["order_note"].get<std::string>().empty());
+  if (!e["observed_order"].is_number()) {
+    EXPECT_FALSE(e["order_note"].get<std::string>().empty());
+  }
   EXPECT_EQ(e.dump().find("NaN"), std::string::npos);
 }
 
