@@ -525,12 +525,12 @@ SceneLoad parse_scene(const json& doc) {
     s.geometry.walls.push_back(w);
   }
 
+  if (!has_flume) check_blocks(r, s);
+
   if (r.present("/metrics/front") && r.get("/metrics/front").is_object()) {
     auto& f = s.metrics.front;
     f.enabled = true;
     f.axis = static_cast<int>(r.number("/metrics/front/axis"));
-  if (!has_flume) check_blocks(r, s);
-
     f.origin = r.number("/metrics/front/origin");
     f.scale = r.number("/metrics/front/scale", 1);
   }
@@ -563,10 +563,6 @@ SceneLoad parse_scene(const json& doc) {
     }
     if (s.run.output_interval > s.run.end_time)
       r.fail("/output/interval", r.at("/output/interval"), "longer than end_time");
-  }
-
-  out.violations = std::move(r.errors);
-  out.warnings = std::move(warnings);
     // Every row and frame is kept or written: bound their number (memory, disk, and no run that only writes).
     if (s.run.end_time / s.run.output_interval > 1e6)
       r.fail("/output/interval", r.at("/output/interval"),
@@ -575,6 +571,10 @@ SceneLoad parse_scene(const json& doc) {
       r.fail("/output/frame_interval", r.at("/output/frame_interval"),
              "end_time / frame_interval = " + std::to_string(s.run.end_time / s.run.frame_interval) +
                  " frames, more than 1e5");
+  }
+
+  out.violations = std::move(r.errors);
+  out.warnings = std::move(warnings);
   out.normalised = std::move(r.norm);
   if (out.violations.empty()) out.scene = std::move(s);
   return out;
