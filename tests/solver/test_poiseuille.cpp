@@ -5,45 +5,30 @@
 
 #include <cmath>
 #include <functional>
-#include <numbers>
 
 #include "scene_fixture.hpp"
 #include "snowsph/simulation.hpp"
+#include "snowsph/verification.hpp"
 
 using namespace snowsph;
 using nlohmann::json;
 
 namespace {
 
-// Morris et al. (1997): plates at y = 0 and L, body force F, kinematic viscosity nu, at rest at t = 0.
-double morris_u(double y, double t) {
-  const double L = 1e-3, nu = 1e-6, F = 1e-4, pi = std::numbers::pi;
-  double u = F / (2 * nu) * y * (L - y);
-  for (int n = 0; n < 200; ++n) {
-    const double k = 2 * n + 1;
-    u -= 4 * F * L * L / (nu * pi * pi * pi * k * k * k) * std::sin(k * pi * y / L) * std::exp(-k * k * pi * pi * nu * t / (L * L));
-  }
-  return u;
-}
+// The analytic solutions and the norm are the ones `snowsph study` uses (verification.hpp).
+// Morris et al. (1997): plates at y = 0 and L = 1 mm, nu = 1e-6 m^2/s, F = 1e-4 m/s^2, at rest at t = 0.
+double morris_u(double y, double t) { return morris_poiseuille_u(y, t, 1e-3, 1e-6, 1e-4); }
 
-// Bingham Poiseuille, walls at y = +-H: plug |y| <= y0 = tau_y / G.
-double bingham_u(double y) {
-  const double G = 0.05, mu = 0.1, ty = 0.0125, H = 0.5, y0 = ty / G, a = std::abs(y);
-  if (a <= y0) return G / (2 * mu) * (H - y0) * (H - y0);
-  return G / (2 * mu) * (H * H - y * y) - ty / mu * (H - a);
-}
+// Bingham Poiseuille (GPUSPH's set), walls at y = +-0.5 m: plug |y| <= y0 = tau_y / G = 0.25 m.
+double bingham_u(double y) { return bingham_poiseuille_u(y, 0.05, 0.0125, 0.1, 0.5); }
 
 // Relative L2 error of u_x over the fluid particles against exact(y).
 double profile_error(const Simulation& sim, const std::function<double(double)>& exact) {
-  double num = 0, den = 0;
+  std::vector<Vec3> x, v;
   const auto& P = sim.particles();
-  for (std::size_t i = 0; i < P.size(); ++i) {
-    if (!P.is_fluid(i)) continue;
-    const double u = exact(P.x[i].y);
-    num += (P.v[i].x - u) * (P.v[i].x - u);
-    den += u * u;
-  }
-  return std::sqrt(num / den);
+  for (std::size_t i = 0; i < P.size(); ++i)
+    if (P.is_fluid(i)) { x.push_back(P.x[i]); v.push_back(P.v[i]); }
+  return velocity_profile_error(x, v, 0, 1, exact).value();  // throws (the test fails) if exact is all zero
 }
 
 // Steps `scene` and returns the profile error at each of `times` (the first step at or after each).
