@@ -33,23 +33,6 @@ inline Scene load_scene(const std::string& name, const nlohmann::json& patch = n
   return *l.scene;
 }
 
-// Reference table from tests/data: rows of numbers after the '#' header and the column-name line.
-inline std::vector<std::pair<double, double>> reference_table(const std::string& file) {
-  std::ifstream f(std::string(SNOWSPH_TEST_DATA) + "/" + file);
-  std::vector<std::pair<double, double>> rows;
-  bool header = false;
-  for (std::string line; std::getline(f, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    if (!header) { header = true; continue; }
-    std::stringstream s(line);
-    double a, b;
-    char comma;
-    s >> a >> comma >> b;
-    rows.emplace_back(a, b);
-  }
-  return rows;
-}
-
 // Value of series column `name` at time t by linear interpolation.
 inline double series_at(const std::vector<NamedValues>& rows, const std::string& name, double t) {
   auto col = [&](const NamedValues& r) {

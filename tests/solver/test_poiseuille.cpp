@@ -31,6 +31,15 @@ double profile_error(const Simulation& sim, const std::function<double(double)>&
   return velocity_profile_error(x, v, 0, 1, exact).value();  // throws (the test fails) if exact is all zero
 }
 
+// Mean u_x of the fluid in the plug's core (|y| < 0.1 m), m/s; exact 0.015625.
+double plug_speed(const Simulation& sim) {
+  double plug = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < sim.particles().size(); ++i)
+    if (sim.particles().is_fluid(i) && std::abs(sim.particles().x[i].y) < 0.1) { plug += sim.particles().v[i].x; ++n; }
+  return plug / n;
+}
+
 // Steps `scene` and returns the profile error at each of `times` (the first step at or after each).
 std::vector<double> errors_at(Simulation& sim, const std::vector<double>& times,
                               const std::function<double(double, double)>& exact) {
@@ -84,11 +93,7 @@ TEST(Poiseuille, BinghamSteadyImplicit) {
   Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
   const auto err = errors_at(sim, {s.run.end_time}, [](double y, double) { return bingham_u(y); });
   ASSERT_EQ(err.size(), 1u);
-  double plug = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < sim.particles().size(); ++i)
-    if (sim.particles().is_fluid(i) && std::abs(sim.particles().x[i].y) < 0.1) { plug += sim.particles().v[i].x; ++n; }
-  plug /= n;
+  const double plug = plug_speed(sim);
   std::printf("Bingham Poiseuille, implicit, H/dx = 20, t = %.1f s: relative L2 error %.4f, plug speed %.6f m/s "
               "(exact 0.015625, error %+.2f %%)\n", sim.time(), err[0], plug, 100 * (plug / 0.015625 - 1));
   EXPECT_LE(err[0], 0.05);
@@ -105,11 +110,7 @@ TEST(Poiseuille, BinghamSteadyExplicit) {
   Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
   const auto err = errors_at(sim, {s.run.end_time}, [](double y, double) { return bingham_u(y); });
   ASSERT_EQ(err.size(), 1u);
-  double plug = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < sim.particles().size(); ++i)
-    if (sim.particles().is_fluid(i) && std::abs(sim.particles().x[i].y) < 0.1) { plug += sim.particles().v[i].x; ++n; }
-  plug /= n;
+  const double plug = plug_speed(sim);
   const double capped = static_cast<double>(sim.viscosity_cap_hits()) / static_cast<double>(sim.viscosity_evaluations());
   std::printf("Bingham Poiseuille, explicit, cap %.1f Pa s, H/dx = 20, t = %.1f s, %lld steps: relative L2 error "
               "%.4f, plug speed %.6f m/s (error %+.2f %%), %.1f %% of evaluations capped\n",
