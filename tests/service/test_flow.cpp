@@ -164,6 +164,29 @@ TEST(ServiceFlow, UnstableRunIsFailedWithTheSolversDiagnostic) {
   EXPECT_EQ(json::parse(svc.store->get(id)->results_json).at("status"), "unstable");
 }
 
+// A job with "error_estimate": the worker runs the flume scene again at 2 dx and 4 dx (the same function as
+// `snowsph run`), the results carry the estimate and its run-out difference is stored as a metric.
+TEST(ServiceFlow, ErrorEstimateRunsTheCoarseLevelsAndIsStored) {
+  TestService svc;
+  Client c = svc.client();
+  const std::string id = submit(c, R"({"preset":"kato-a-preview","error_estimate":true,"end_time":0.5,
+      "resolution":{"dx":0.04},"output":{"interval":0.02,"frame_interval":0},
+      "flume":{"slope_length":1.2,"runout_length":0.8,"width":0.8,"release":{"size":[0.24,0.24,0.24],"height":0.3}}})");
+  const json done = wait_for_status(c, id, "successful,failed,dismissed", 240);
+  ASSERT_EQ(done.value("status", ""), "successful") << done.dump(2);
+  const HttpReply res = c.get("/jobs/" + id + "/results");
+  ASSERT_EQ(res.status, 200) << res.body;
+  const json e = res.j().at("error_estimate");
+  ASSERT_EQ(e.at("levels").size(), 3u) << e.dump();
+  EXPECT_DOUBLE_EQ(e.at("levels")[1].at("dx_m").get<double>(), 0.08);
+  EXPECT_NEAR(e.at("runout_difference_m").get<double>(),
+              e.at("runout_m").get<double>() - e.at("runout_2dx_m").get<double>(), 1e-12);
+  bool stored = false;
+  for (const auto& m : svc.store->metrics(id))
+    if (m.name == "error_estimate.runout_difference_m") stored = m.unit == "m" && std::isfinite(m.value);
+  EXPECT_TRUE(stored);
+}
+
 TEST(ServiceFlow, IdempotencyKeyReturnsTheEarlierJob) {
   TestService svc({.start_workers = false});
   Client c = svc.client();
