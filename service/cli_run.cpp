@@ -115,6 +115,8 @@ int cmd_run(const std::vector<std::string>& args) {
             << res.boundary_particles << " boundary particles, " << threads << " threads)\n";
   if (res.diagnostic) std::cout << "snowsph: " << res.diagnostic->message() << "\n";
   if (!res.limit_message.empty()) std::cout << "snowsph: " << res.limit_message << "\n";
+  for (const auto& w : res.warnings)  // the stability monitor's (summary.json "warnings" has them all)
+    std::cout << "snowsph: warning: " << w.message << " (" << w.samples << " samples)\n";
   if (summary.contains("error_estimate")) {
     const auto& e = summary["error_estimate"];
     auto v = [&](const char* k, const char* unit) {

@@ -42,6 +42,10 @@ add_test(NAME cli.run_usage_error_exits_2 COMMAND sh -c "$<TARGET_FILE:snowsph> 
 add_test(NAME cli.interrupt_cancels_run
          COMMAND sh -c "rm -rf int; timeout --preserve-status -s INT 3 $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json --out int --no-frames; rc=$?; test $rc -eq 1 && grep -q '\"status\": \"cancelled\"' int/summary.json && test -s int/series.csv")
 
+# The stability monitor's warnings are printed at the end of a run (a dam break whose front passes Mach 0.3).
+add_test(NAME cli.run_prints_stability_warnings
+         COMMAND sh -c "rm -rf mw; $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/tests/data/mach-warning-2d.json --out mw --no-frames --threads 1 2>/dev/null | grep -q 'snowsph: warning: max speed .* is Mach'")
+
 # The job service over real HTTP on loopback (tests/service): in-process servers on free ports, and
 # `snowsph serve` as a child process for crash recovery and graceful shutdown.
 add_executable(test_service
