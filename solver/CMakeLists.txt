@@ -25,6 +25,7 @@ target_link_libraries(snowsph_core PRIVATE PkgConfig::SNOWSPH_HDF5)
 add_library(snowsph_io STATIC
   src/params.cpp
   src/scene_json.cpp
+  src/scene_json_flume.cpp
   src/summary_json.cpp
   src/map_outputs.cpp
   src/run.cpp
