@@ -14,6 +14,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 option(SNOWSPH_NATIVE "Tune for the build machine (-march=native); CI builds and runs on the same machine" ON)
 add_compile_options(-Wall -Wextra)
+# sqrt without errno: no result changes (nothing reads errno), and without it GCC guards every sqrt with a
+# branch, which keeps the pair loops (solver/src/rates_fused.cpp) from vectorising.
+add_compile_options(-fno-math-errno)
 if(SNOWSPH_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -148,10 +148,12 @@ void Simulation::reorder_by_cell() {
   permute(P_.wall_depth, order, sd);
   passive_.resize(P_.size());
   fluid_mask_.resize(P_.size());
+  fluid_f_.resize(P_.size());
   fluid_idx_.clear();
   for (std::size_t i = 0; i < P_.size(); ++i) {
     passive_[i] = P_.kind[i] != Kind::Fluid;
     fluid_mask_[i] = !passive_[i];
+    fluid_f_[i] = passive_[i] ? 0.0 : 1.0;
     if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
   }
   n_fluid_ = fluid_idx_.size();
@@ -171,7 +173,8 @@ std::vector<double> Simulation::pressure() const {
 std::vector<double> Simulation::viscosity() const {
   std::vector<double> mu(P_.size(), 0.0);
   if (mu_.size() == P_.size())
-    for (const std::uint32_t i : active_) mu[i] = mu_[i];
+    for (const std::uint32_t i : active_)
+      if (P_.is_fluid(i)) mu[i] = mu_[i];  // a boundary particle's mu_eq is never used (not always evaluated)
   return mu;
 }
 
@@ -248,7 +251,14 @@ void Simulation::evaluate(bool viscosity_needed) {
     rho_eff_[i] = r;
     p_rho2_[i] = p_[i] / (r * r);
   }
-
+  if (!viscous || implicit) {
+    // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
+    phase_.density += lap(t_phase);
+    if (periodic) evaluate_fused<true>(viscous);
+    else evaluate_fused<false>(viscous);
+    phase_.forces += lap(t_phase);
+    return;
+  }
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)

@@ -17,6 +17,7 @@ class CubicSplineKernel {
 
   double h() const { return h_; }
   double support() const { return 2.0 * h_; }
+  double alpha() const { return alpha_; }  // alpha_d, 1/m^dim
 
   double W(double r) const {
     const double R = r * inv_h_;

@@ -69,6 +69,8 @@ class NeighborhoodSearch {
   }
   double radius() const { return radius_; }
   std::array<int, 3> cells() const { return n_; }
+  // Period of each axis, m (0 on axes that are not periodic).
+  Vec3 periods() const { return {period_[0], period_[1], period_[2]}; }
   bool any_periodic() const { return period_[0] > 0 || period_[1] > 0 || period_[2] > 0; }
 
  private:

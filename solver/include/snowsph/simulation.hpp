@@ -104,6 +104,10 @@ class Simulation {
  private:
   // Rates drho_, acc_ at the current state; viscosity_needed = false skips mu_eq and the stress.
   void evaluate(bool viscosity_needed = true);
+  // The same rates in one vectorised walk of the list, when the force does not need the stress first
+  // (inviscid, or the implicit treatment): rates_fused.cpp.
+  template <bool Periodic>
+  void evaluate_fused(bool viscous);
   void reorder_by_cell();     // renumbers particles along the grid's cell order
   // Rebuilds the neighbour list if a particle moved more than half the skin since the last build (or
   // `force`); renumbers particles first when `allow_reorder` and enough steps have passed.
@@ -140,6 +144,7 @@ class Simulation {
   // order; the fluid alone (for the viscous solve); which ones are binned in the grid.
   std::vector<std::uint32_t> active_, fluid_idx_;
   std::vector<std::uint8_t> fluid_mask_, bin_mask_, previous_mask_;  // fluid_mask_ set with passive_
+  std::vector<double> fluid_f_;  // 1 for fluid, 0 for boundary: a mask the vectorised pair loops can load
   std::int64_t active_boundary_sum_ = 0;
   std::size_t active_boundary_max_ = 0;
   std::size_t lost_count_ = 0;

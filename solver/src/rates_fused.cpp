@@ -1,0 +1,176 @@
+// The rates in one walk of the neighbour list, for every run whose momentum equation does not wait for the
+// viscous stress: inviscid fluid, and the implicit treatment (its viscous term is solved after the step,
+// implicit_viscosity.cpp). The two-pass evaluate() in simulation.cpp remains for the explicit viscous forms,
+// whose force needs every neighbour's stress first.
+//
+// Why a second version of the same sums: the pair loop is most of a step (docs/performance.md). One walk
+// instead of two saves the second distance, kernel gradient and gather of each pair; and the loops below are
+// written branch-free (selects, not ifs) over plain arrays so that `omp simd` turns them into AVX-512 code
+// with gathers (8 pairs at a time). The sums are reordered by the vector lanes, so results differ from the
+// two-pass loop at rounding level only; they still do not depend on the thread count (each particle's sum
+// is one thread's, in list order within the lanes).
+//
+// Equations (Abdelrazek, Kimura & Shimizu 2014): continuity eq 24, momentum eq 25 with Monaghan's artificial
+// viscosity eq 31-34, the velocity gradient eq 26-28 with Morris et al.'s (1997) no-slip wall velocity;
+// density diffusion after Fourtakas et al. (2019) eq 9.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "snowsph/physics.hpp"
+#include "snowsph/simulation.hpp"
+
+namespace snowsph {
+
+namespace {
+
+// x_i - x_j on one axis, with the minimum image on a periodic axis of length L (L = 0: not periodic).
+template <bool Periodic>
+inline double axis_delta(double a, double b, double L) {
+  double d = a - b;
+  if constexpr (Periodic) d -= L * std::nearbyint(d / (L > 0 ? L : 1.0)) * (L > 0);
+  return d;
+}
+
+}  // namespace
+
+template <bool Periodic>
+void Simulation::evaluate_fused(bool viscous) {
+  const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
+  // Positions, velocities and wall normals read as flat arrays (component c of particle j at 3 j + c): GCC
+  // vectorises a gather of a plain double with a computed index, not one of a struct member.
+  const double* X = &x.data()->x; const double* V = &v.data()->x; const double* WN = &P_.wall_normal.data()->x;
+  const double* rs = rho.data(); const double* ms = m.data(); const double* re = rho_eff_.data();
+  const double* pr2 = p_rho2_.data(); const double* ff = fluid_f_.data();
+  const double* wd = P_.wall_depth.data();
+  const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* idx = nl_.index.data();
+  const Vec3 L = search_.periods();
+
+  const double h = kernel_.h(), inv_h = 1.0 / h, alpha = kernel_.alpha();
+  const double a_in = alpha * inv_h * inv_h;  // F = a_in (-2 + 1.5 R) for R < 1 (kernel.hpp)
+  const double a_out = alpha * inv_h;          // F = -a_out (2 - R)^2 / (2 r) for 1 <= R < 2
+  const double rho0 = cfg_.rho0;
+  const double delta = cfg_.density_diffusion.delta;
+  const double dd_coef = 2.0 * delta * h * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
+  const double eta2 = 0.01 * h * h;
+  const double g_mag = cfg_.g_magnitude();
+  const Vec3 up = g_mag > 0 ? cfg_.gravity * (-1.0 / g_mag) : Vec3{};
+  const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);
+  const auto& av = cfg_.art_visc;
+  const double av_a = av.alpha * c0_, av_b = av.beta, av_eps = av.epsilon * h * h;
+  const Vec3 g = cfg_.gravity;
+  const double mu_newton = cfg_.material.viscosity;
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
+  const int dim = cfg_.dim;
+  constexpr double beta_max = 1.5;  // physics::no_slip_ratio
+  double mu_max = viscous && !bingham ? mu_newton : 0.0;
+
+  // Branch-free kernel gradient F(r) = (dW/dr)/r (kernel.hpp): both pieces computed, one selected. Under GCC's
+  // default -ftrapping-math a division inside a conditional arm stops the loop from vectorising.
+  const auto kernel_F = [=](double R, double r) {
+    const double q = std::max(2.0 - R, 0.0);
+    const double inner = a_in * (-2.0 + 1.5 * R);
+    const double outer = -a_out * q * q / (2.0 * std::max(r, h));
+    return R < 1.0 ? inner : outer;
+  };
+  const std::size_t na = active_.size();
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256) reduction(max : mu_max)
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    const double xi = x[i].x, yi = x[i].y, zi = x[i].z;
+    const double vxi = v[i].x, vyi = v[i].y, vzi = v[i].z;
+    const std::uint32_t k0 = off[i], k1 = off[i + 1];
+    if (ff[i] == 0.0) {
+      // A boundary particle: continuity only (eq 24); its partners are all fluid.
+      double drho = 0;
+#pragma omp simd reduction(+ : drho)
+      for (std::uint32_t k = k0; k < k1; ++k) {
+        const std::uint32_t j = idx[k], j3 = 3 * j;
+        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
+                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+        const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
+        const double F = kernel_F(R, r);
+        drho += ms[j] * F * ((vxi - V[j3]) * dx + (vyi - V[j3 + 1]) * dy + (vzi - V[j3 + 2]) * dz);
+      }
+      drho_[i] = drho;
+      acc_[i] = Vec3{};
+      continue;
+    }
+    const double rhoi = rs[i], pr2i = pr2[i];
+    double drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
+    double gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
+    if (viscous) {
+#pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
+      for (std::uint32_t k = k0; k < k1; ++k) {
+        const std::uint32_t j = idx[k], j3 = 3 * j;
+        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
+                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+        const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
+        const double F = kernel_F(R, r);
+        const double gx = F * dx, gy = F * dy, gz = F * dz;
+        const double vx = vxi - V[j3], vy = vyi - V[j3 + 1], vz = vzi - V[j3 + 2];
+        const double mj = ms[j], rej = re[j], fj = ff[j];
+        drho += mj * (vx * gx + vy * gy + vz * gz);
+        const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * dx + up.y * dy + up.z * dz);
+        diffusion -= fj * drho_dyn * F * r2 / (r2 + eta2) * (mj / rs[j]);
+        const double vr = vx * dx + vy * dy + vz * dz;
+        const double mu_av = h * vr / (r2 + av_eps);
+        const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + rej));
+        const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
+        const double s = mj * (pr2i + pr2[j] + pi);
+        ax -= s * gx; ay -= s * gy; az -= s * gz;
+        // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
+        const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
+        const double ratio = wd[j] / std::max(d_i, 1e-300);
+        const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
+        const double wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
+        const double ux = fj > 0 ? vx : wx, uy = fj > 0 ? vy : wy, uz = fj > 0 ? vz : wz;
+        const double vol = mj / rej;
+        gxx -= vol * ux * gx; gxy -= vol * ux * gy; gxz -= vol * ux * gz;
+        gyx -= vol * uy * gx; gyy -= vol * uy * gy; gyz -= vol * uy * gz;
+        gzx -= vol * uz * gx; gzy -= vol * uz * gy; gzz -= vol * uz * gz;
+      }
+    } else {
+#pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
+      for (std::uint32_t k = k0; k < k1; ++k) {
+        const std::uint32_t j = idx[k], j3 = 3 * j;
+        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
+                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+        const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
+        const double F = kernel_F(R, r);
+        const double gx = F * dx, gy = F * dy, gz = F * dz;
+        const double vx = vxi - V[j3], vy = vyi - V[j3 + 1], vz = vzi - V[j3 + 2];
+        const double mj = ms[j], rej = re[j], fj = ff[j];
+        drho += mj * (vx * gx + vy * gy + vz * gz);
+        const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * dx + up.y * dy + up.z * dz);
+        diffusion -= fj * drho_dyn * F * r2 / (r2 + eta2) * (mj / rs[j]);
+        const double vr = vx * dx + vy * dy + vz * dz;
+        const double mu_av = h * vr / (r2 + av_eps);
+        const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + rej));
+        const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
+        const double s = mj * (pr2i + pr2[j] + pi);
+        ax -= s * gx; ay -= s * gy; az -= s * gz;
+      }
+    }
+    drho_[i] = drho + dd_coef * diffusion;
+    acc_[i] = Vec3{ax + g.x, ay + g.y, az + g.z};
+    if (viscous) {
+      const double G[3][3] = {{gxx, gxy, gxz}, {gyx, gyy, gyz}, {gzx, gzy, gzz}};
+      const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
+      // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11); no cap: the
+      // implicit solve takes mu_eq as it is.
+      const double mu_i = bingham ? bmc.viscosity(rheology::shear_rate(eps), p_[i]) : mu_newton;
+      mu_max = std::max(mu_max, mu_i);
+      mu_[i] = mu_i;
+      tau_[i] = eps.scaled(mu_i);
+    }
+  }
+  if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
+  mu_max_ = mu_max;
+}
+
+template void Simulation::evaluate_fused<true>(bool);
+template void Simulation::evaluate_fused<false>(bool);
+
+}  // namespace snowsph
