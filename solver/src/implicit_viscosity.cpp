@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <type_traits>
 
 #include "snowsph/physics.hpp"
 
@@ -137,19 +138,26 @@ void ImplicitViscositySolver::ic_apply(int threads) {
   }
 }
 
-// out = (M + dt L) x over fluid particles: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls.
+// out = (M + dt L) x over fluid particles: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls'
+// entries of x are zero (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no
+// test of j's kind and vectorises (gathers of x_j).
 void ImplicitViscositySolver::apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x,
                                     std::vector<Vec3>& out, int threads) const {
+  (void)P;
   const std::size_t nf = fluid_->size();
-#pragma omp parallel for num_threads(threads) schedule(static)
+  const double* X = &x.data()->x;
+  const double* c = coef_.data();
+  const std::uint32_t* idx = nl.index.data();
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = (*fluid_)[f];
-    Vec3 s = diag_[i] * x[i];
+    double sx = 0, sy = 0, sz = 0;
+#pragma omp simd reduction(+ : sx, sy, sz)
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const std::uint32_t j = nl.index[k];
-      if (P.is_fluid(j)) s -= coef_[k] * x[j];
+      const std::uint32_t j3 = 3 * idx[k];
+      sx += c[k] * X[j3]; sy += c[k] * X[j3 + 1]; sz += c[k] * X[j3 + 2];
     }
-    out[i] = s;
+    out[i] = diag_[i] * x[i] - Vec3{sx, sy, sz};
   }
 }
 
@@ -195,31 +203,66 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // the work is proportional to the fluid however many boundary particles there are.
   const std::size_t n = P.size(), nf = fluid.size();
   fluid_ = &fluid;
-  coef_.assign(nl.index.size(), 0.0);
-  diag_.assign(n, 0.0);
-  b_.assign(n, Vec3{}); r_.assign(n, Vec3{}); z_.assign(n, Vec3{}); p_.assign(n, Vec3{}); q_.assign(n, Vec3{});
+  // Only the fluid's entries are written or read, except p_'s, whose wall entries apply() reads (as zero): no
+  // clearing of the rest (on the Kato flume most of the list and of the particles are walls).
+  coef_.resize(nl.index.size());
+  diag_.resize(n);
+  b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
+  p_.assign(n, Vec3{});
   const double h = kernel.h(), eta2 = 0.01 * h * h;
   const double support2 = 4.0 * h * h;
 
   // Pair coefficients c_ij = dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) |r . grad W| / (r^2 + eta^2) and the
   // diagonal m_i + sum_j c_ij; the right-hand side b = M v.
   double scale2 = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : scale2)
+  fluid_f_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) fluid_f_[i] = P.is_fluid(i) ? 1.0 : 0.0;
+  // Branch-free and over flat arrays (component c of particle j at 3 j + c), so that the pair loop vectorises
+  // as the rate loops do (rates_fused.cpp).
+  const double* X = &P.x.data()->x; const double* WN = &P.wall_normal.data()->x;
+  const double* wd = P.wall_depth.data(); const double* ms = P.mass.data(); const double* ff = fluid_f_.data();
+  const double* mus = mu.data(); const double* re = rho_eff.data();
+  const std::uint32_t* idx = nl.index.data();
+  double* coef = coef_.data();
+  const Vec3 L = search.periods();
+  const bool periodic = search.any_periodic();
+  const double inv_h = 1.0 / h, a_in = kernel.alpha() * inv_h * inv_h, a_out = kernel.alpha() * inv_h;
+  constexpr double beta_max = 1.5;  // physics::no_slip_ratio
+  const auto row = [&](auto periodic_tag, std::size_t i) {
+    constexpr bool periodic_axes = decltype(periodic_tag)::value;
+    const double xi = P.x[i].x, yi = P.x[i].y, zi = P.x[i].z;
+    const double ci = dt * ms[i] / re[i], mui = mus[i];
+    double d = 0;
+#pragma omp simd reduction(+ : d)
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      const std::uint32_t j = idx[k], j3 = 3 * j;
+      double dx = xi - X[j3], dy = yi - X[j3 + 1], dz = zi - X[j3 + 2];
+      if constexpr (periodic_axes) {  // minimum image, as search.displacement()
+        dx -= L.x * std::nearbyint(dx / (L.x > 0 ? L.x : 1.0)) * (L.x > 0);
+        dy -= L.y * std::nearbyint(dy / (L.y > 0 ? L.y : 1.0)) * (L.y > 0);
+        dz -= L.z * std::nearbyint(dz / (L.z > 0 ? L.z : 1.0)) * (L.z > 0);
+      }
+      const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
+      const double q = std::max(2.0 - R, 0.0);
+      const double inner = a_in * (-2.0 + 1.5 * R), outer = -a_out * q * q / (2.0 * std::max(r, h));
+      const double F = R < 1.0 ? inner : outer;
+      const double fj = ff[j];
+      const double mu_j = fj > 0 ? mus[j] : mui;
+      const double c_any = ci * ms[j] * (mui + mu_j) / re[j] * (-F * r2) / (r2 + eta2);
+      const double c = r2 < support2 ? c_any : 0.0;
+      coef[k] = c;
+      const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
+      const double ratio = wd[j] / std::max(d_i, 1e-300);
+      const double wall = c * (1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max));
+      d += fj > 0 ? c : wall;
+    }
+    return d;
+  };
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
-    double d = P.mass[i];
-    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const std::uint32_t j = nl.index[k];
-      const Vec3 rij = search.displacement(P.x[i], P.x[j]);
-      const double r2 = dot(rij, rij);
-      if (r2 >= support2) continue;
-      const double mu_j = P.is_fluid(j) ? mu[j] : mu[i];
-      const double c = dt * P.mass[i] * P.mass[j] * (mu[i] + mu_j) / (rho_eff[i] * rho_eff[j]) *
-                       (-kernel.F(std::sqrt(r2)) * r2) / (r2 + eta2);
-      coef_[k] = c;
-      d += P.is_fluid(j) ? c : c * (1.0 + physics::no_slip_ratio(P.wall_normal[j], P.wall_depth[j], rij));
-    }
-    diag_[i] = d;
+    const double d = periodic ? row(std::true_type{}, i) : row(std::false_type{}, i);
+    diag_[i] = ms[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
   }

@@ -76,6 +76,7 @@ class ImplicitViscositySolver {
   int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
   std::vector<double> coef_, diag_;
+  std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, p_, q_;
   std::unique_ptr<Factor> ic_;
 };
