@@ -1,7 +1,12 @@
 #include "snowsph/implicit_viscosity.hpp"
 
+// GCC 12 warns (-Wmaybe-uninitialized) inside Eigen's vectorised sqrt in IncompleteCholesky: a false positive
+// in the library's code, silenced for its headers only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
+#pragma GCC diagnostic pop
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -138,6 +143,20 @@ void ImplicitViscositySolver::ic_apply(int threads) {
   }
 }
 
+double ImplicitViscositySolver::residual(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x,
+                                         int threads) {
+  apply(P, nl, x, q_, threads);
+  const std::size_t nf = fluid_->size();
+  double rr[3] = {0, 0, 0};
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rr[:3])
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = (*fluid_)[f];
+    r_[i] = b_[i] - q_[i];
+    for (int c = 0; c < 3; ++c) rr[c] += r_[i][c] * r_[i][c];
+  }
+  return std::max({rr[0], rr[1], rr[2]});
+}
+
 // out = (M + dt L) x over fluid particles: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls'
 // entries of x are zero (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no
 // test of j's kind and vectorises (gathers of x_j).
@@ -198,7 +217,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
                                                  const std::vector<double>& mu, const std::vector<double>& rho_eff,
                                                  double dt, double tol, int max_iter, int threads,
                                                  const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,
-                                                 std::uint64_t numbering) {
+                                                 std::uint64_t numbering, const std::vector<Vec3>* guess) {
   // Every vector is indexed by particle, but only fluid entries are touched (walls hold no unknowns), so
   // the work is proportional to the fluid however many boundary particles there are.
   const std::size_t n = P.size(), nf = fluid.size();
@@ -288,9 +307,30 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   }
 
   // Preconditioned CG, one scalar system per component, warm-started from v itself.
-  apply(P, nl, v, q_, threads);
+  // Converged when the residual has fallen to tol of its value at v. Started from the explicit velocities,
+  // that residual is the step's viscous impulse itself (dt L v), so the criterion resolves that impulse to
+  // relative accuracy tol however small it is next to the momentum M v (a tolerance relative to M v let
+  // fast-sliding snow skip its basal friction: the impulse per step was below it). The floor at 1e-14 |M v|
+  // stops a solve whose impulse is at rounding level.
+  const double r0 = std::sqrt(residual(P, nl, v, threads));
+  const double target = std::max(tol * r0, 1e-14 * scale);
+  if (guess) {
+    // Start from v + guess when that is closer (one more product; the impulse changes little from step to step).
+    // z_ keeps v meanwhile (precondition() overwrites it below), so a refused guess restores v exactly.
 #pragma omp parallel for num_threads(threads) schedule(static)
-  for (std::size_t f = 0; f < nf; ++f) { const std::size_t i = fluid[f]; r_[i] = b_[i] - q_[i]; }
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid[f];
+      z_[i] = v[i];
+      v[i] += (*guess)[i];
+    }
+    if (std::sqrt(residual(P, nl, v, threads)) > r0) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (std::size_t f = 0; f < nf; ++f) v[fluid[f]] = z_[fluid[f]];
+      residual(P, nl, v, threads);
+    } else {
+      st.guessed = true;
+    }
+  }
   precondition(P, nl, threads);
   double rz[3] = {0, 0, 0}, rr[3] = {0, 0, 0};
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz[:3], rr[:3])
@@ -300,13 +340,6 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     for (int c = 0; c < 3; ++c) { rz[c] += r_[i][c] * z_[i][c]; rr[c] += r_[i][c] * r_[i][c]; }
   }
   auto worst = [&](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
-  // Converged when the residual has fallen to tol of its starting value. Started from the explicit velocities,
-  // the starting residual is the step's viscous impulse itself (dt L v), so the criterion resolves that
-  // impulse to relative accuracy tol however small it is next to the momentum M v (a tolerance relative to
-  // M v let fast-sliding snow skip its basal friction: the impulse per step was below it). The floor at
-  // 1e-14 |M v| stops a solve whose impulse is at rounding level.
-  const double r0 = worst(rr);
-  const double target = std::max(tol * r0, 1e-14 * scale);
   while (worst(rr) > target && st.iterations < max_iter) {
     apply(P, nl, p_, q_, threads);
     double pq[3] = {0, 0, 0};

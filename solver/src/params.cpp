@@ -67,6 +67,8 @@ const ParamSpec kParams[] = {
    "implicit bingham: most solves per step; between them mu_eq is re-evaluated from the solved velocities (Picard)."},
   {"/material/solver_picard_tolerance", T::Number, "-", "1e-3", 0, 1, false, nullptr, nullptr,
    "implicit bingham: Picard passes stop once the velocities change by less than this, relative; 0 = always the most."},
+  {"/material/solver_initial_guess", T::String, "", "\"last_step\"", 0, 0, false, "explicit,last_step", nullptr,
+   "implicit: CG starts from the explicit velocities, or from them plus the last solve's velocity change (fewer iterations; the tolerance still refers to the explicit start's residual)."},
   {"/material/solver_preconditioner", T::String, "", "\"jacobi\"", 0, 0, false,
    "jacobi,symmetric_gauss_seidel,incomplete_cholesky", nullptr,
    "implicit: jacobi (parallel), symmetric_gauss_seidel (fewer iterations, serial sweeps) or incomplete_cholesky (fewest; factor kept over solves, serial triangular solves)."},

@@ -134,6 +134,7 @@ void Simulation::reorder_by_cell() {
     }
     order.resize(kept);
   }
+  const std::size_t n_before = P_.size();
   std::vector<Vec3> sv;
   std::vector<double> sd;
   std::vector<Kind> sk;
@@ -146,6 +147,10 @@ void Simulation::reorder_by_cell() {
   permute(P_.id, order, su);
   permute(P_.wall_normal, order, sv);
   permute(P_.wall_depth, order, sd);
+  if (dv_last_.size() == n_before && dv_numbering_ == numbering_) {
+    permute(dv_last_, order, sv);  // the viscous solve's initial guess follows its particles
+    dv_numbering_ = numbering_ + 1;
+  }
   passive_.resize(P_.size());
   fluid_mask_.resize(P_.size());
   fluid_f_.resize(P_.size());
@@ -485,8 +490,22 @@ bool Simulation::viscous_step(double dt) {
       v_picard_ = P_.v;
       P_.v = v_explicit_;
     }
+    // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
+    // while the numbering it is stored in is still the particles'.
+    const bool have_guess = cfg_.material.solver_guess_last_step && dv_last_.size() == P_.size() &&
+                            dv_numbering_ == numbering_;
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
-                               cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_);
+                               cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
+                               have_guess ? &dv_last_ : nullptr);
+    if (st.converged && cfg_.material.solver_guess_last_step) {
+      if (dv_last_.size() != P_.size() || dv_numbering_ != numbering_) dv_last_.assign(P_.size(), Vec3{});
+      dv_numbering_ = numbering_;
+#pragma omp parallel for num_threads(threads_) schedule(static)
+      for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+        const std::size_t i = fluid_idx_[f];
+        dv_last_[i] = P_.v[i] - v_explicit_[i];
+      }
+    }
     ++passes;
     ++s.solves;
     s.iterations += st.iterations;
@@ -495,6 +514,7 @@ bool Simulation::viscous_step(double dt) {
     s.max_residual = std::max(s.max_residual, st.residual);
     s.factorizations += st.factorized;
     s.factor_seconds += st.factor_seconds;
+    s.guessed += st.guessed;
     if (!st.converged) break;
     if (pass > 0 && picard_tol > 0) {
       // Converged when the velocities moved less than picard_tol of their own size since the last pass.

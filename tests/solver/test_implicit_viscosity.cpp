@@ -183,3 +183,37 @@ TEST(ImplicitViscosity, FlowingRunWithRefactoringMatchesJacobi) {
   EXPECT_LT(std::abs(vi - vj), 1e-4 * vj);
   EXPECT_LT(worst, 1e-3 * vj);
 }
+
+// The initial guess (solve's `guess`): started from v plus a guess near the answer, CG reaches the same
+// solution - to the same tolerance, measured against v's residual - in fewer iterations; a bad guess is
+// refused (CG starts from v and does what it does without one).
+TEST(ImplicitViscosity, InitialGuessSavesIterationsNotAccuracy) {
+  Problem pb(cube());
+  ImplicitViscositySolver jac(Preconditioner::Jacobi);
+  std::vector<Vec3> vref, plain, guessed, refused;
+  ASSERT_TRUE(pb.solve(jac, 1e-12, vref).converged);
+  const double dv = pb.max_change(vref);
+  const auto sp = pb.solve(jac, 1e-4, plain);
+  // A guess 10 % off the true change, as the last step's change is for a flow that evolves.
+  std::vector<Vec3> g(pb.P.size(), Vec3{});
+  for (const auto i : pb.fluid) g[i] = 0.9 * (vref[i] - pb.v[i]);
+  guessed = pb.v;
+  const auto sg = jac.solve(pb.P, pb.nl, pb.search, pb.kernel, pb.mu, pb.rho, 1e-4, 1e-4, 2000, 2, pb.fluid,
+                            guessed, 0, &g);
+  std::printf("initial guess 0.9 x the answer: %d CG iterations against %d from v; error / max dv %.2e vs %.2e\n",
+              sg.iterations, sp.iterations, pb.max_diff(guessed, vref) / dv, pb.max_diff(plain, vref) / dv);
+  ASSERT_TRUE(sp.converged);
+  ASSERT_TRUE(sg.converged);
+  EXPECT_TRUE(sg.guessed);
+  EXPECT_LT(sg.iterations, sp.iterations);
+  EXPECT_LT(pb.max_diff(guessed, vref), 1e-3 * dv);
+  // A guess that points the wrong way is refused: the solve is the plain one.
+  for (const auto i : pb.fluid) g[i] = -3.0 * (vref[i] - pb.v[i]);
+  refused = pb.v;
+  const auto sr = jac.solve(pb.P, pb.nl, pb.search, pb.kernel, pb.mu, pb.rho, 1e-4, 1e-4, 2000, 2, pb.fluid,
+                            refused, 0, &g);
+  ASSERT_TRUE(sr.converged);
+  EXPECT_FALSE(sr.guessed);
+  EXPECT_EQ(sr.iterations, sp.iterations);
+  EXPECT_LT(pb.max_diff(refused, plain), 1e-12 * dv);
+}

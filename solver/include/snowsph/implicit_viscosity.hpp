@@ -28,6 +28,7 @@ struct ViscousSolveStats {
   bool converged = true;
   bool factorized = false;    // incomplete_cholesky: this solve (re)built the factor
   double factor_seconds = 0;  // of which spent assembling and factoring
+  bool guessed = false;       // started from v + guess (see solve)
 };
 
 // Preconditioners (config.hpp's Preconditioner):
@@ -59,11 +60,14 @@ class ImplicitViscositySolver {
   // one; warm-started from v, the starting residual is the step's viscous impulse dt L v, so the impulse is
   // resolved to relative accuracy tol (floored at 1e-14 |M v|, so a fluid at rest needs no work).
   // numbering: changes whenever the particles were renumbered since the last call (invalidates a factor).
+  // guess (optional, per particle): the expected change of the fluid velocities, e.g. the last step's; CG then
+  // starts from v + guess, unless that start's residual is larger than v's. The target stays tol times v's
+  // residual, so a guess saves iterations without loosening the solve.
   ViscousSolveStats solve(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                           const CubicSplineKernel& kernel, const std::vector<double>& mu,
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
                           const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,  // fluid: their indices
-                          std::uint64_t numbering = 0);
+                          std::uint64_t numbering = 0, const std::vector<Vec3>* guess = nullptr);
 
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
@@ -78,6 +82,8 @@ class ImplicitViscositySolver {
   std::vector<double> coef_, diag_;
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, p_, q_;
+  // r_ = b_ - A x over the fluid; returns the largest component's squared norm.
+  double residual(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, int threads);
   std::unique_ptr<Factor> ic_;
 };
 

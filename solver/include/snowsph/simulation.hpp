@@ -89,6 +89,7 @@ class Simulation {
     std::int64_t steps = 0, solves = 0, iterations = 0, picard_passes = 0;
     int max_iterations = 0, max_picard_passes = 0;
     double last_residual = 0, max_residual = 0, seconds = 0;
+    std::int64_t guessed = 0;         // solves started from the last solve's change (initial_guess last_step)
     std::int64_t factorizations = 0;  // incomplete_cholesky: factors built, and their seconds (within seconds)
     double factor_seconds = 0;
   };
@@ -156,6 +157,8 @@ class Simulation {
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
   std::vector<Vec3> v_explicit_, v_picard_;
+  std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
+  std::uint64_t dv_numbering_ = 0;     // the numbering dv_last_ is in
   ImplicitViscositySolver viscous_solver_;
   SolveStats solve_stats_;
   PhaseTimes phase_;
