@@ -98,59 +98,57 @@ void Simulation::evaluate_fused(bool viscous) {
       continue;
     }
     const double rhoi = rs[i], pr2i = pr2[i];
+    // Pair k's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
+    // velocity gradient reuses. Inlined into the vector loops below.
+    struct PairTerms { double dx, dy, dz, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
+    const auto pair_terms = [&](std::uint32_t k) {
+      PairTerms t;
+      const std::uint32_t j = idx[k], j3 = 3 * j;
+      t.dx = axis_delta<Periodic>(xi, X[j3], L.x);
+      t.dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y);
+      t.dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+      const double r2 = t.dx * t.dx + t.dy * t.dy + t.dz * t.dz, r = std::sqrt(r2), R = r * inv_h;
+      const double F = kernel_F(R, r);
+      t.gx = F * t.dx; t.gy = F * t.dy; t.gz = F * t.dz;
+      t.vx = vxi - V[j3]; t.vy = vyi - V[j3 + 1]; t.vz = vzi - V[j3 + 2];
+      t.mj = ms[j]; t.rej = re[j]; t.fj = ff[j];
+      t.drho = t.mj * (t.vx * t.gx + t.vy * t.gy + t.vz * t.gz);
+      // Diffusion on fluid pairs only: psi_ij . grad W, psi = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2).
+      const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * t.dx + up.y * t.dy + up.z * t.dz);
+      t.diffusion = -t.fj * drho_dyn * F * r2 / (r2 + eta2) * (t.mj / rs[j]);
+      const double vr = t.vx * t.dx + t.vy * t.dy + t.vz * t.dz;
+      const double mu_av = h * vr / (r2 + av_eps);
+      const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + t.rej));
+      const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
+      const double s = t.mj * (pr2i + pr2[j] + pi);
+      t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
+      return t;
+    };
     double drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
     double gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
+    // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
     if (viscous) {
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
       for (std::uint32_t k = k0; k < k1; ++k) {
-        const std::uint32_t j = idx[k], j3 = 3 * j;
-        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
-                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
-        const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
-        const double F = kernel_F(R, r);
-        const double gx = F * dx, gy = F * dy, gz = F * dz;
-        const double vx = vxi - V[j3], vy = vyi - V[j3 + 1], vz = vzi - V[j3 + 2];
-        const double mj = ms[j], rej = re[j], fj = ff[j];
-        drho += mj * (vx * gx + vy * gy + vz * gz);
-        const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * dx + up.y * dy + up.z * dz);
-        diffusion -= fj * drho_dyn * F * r2 / (r2 + eta2) * (mj / rs[j]);
-        const double vr = vx * dx + vy * dy + vz * dz;
-        const double mu_av = h * vr / (r2 + av_eps);
-        const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + rej));
-        const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
-        const double s = mj * (pr2i + pr2[j] + pi);
-        ax -= s * gx; ay -= s * gy; az -= s * gz;
+        const PairTerms t = pair_terms(k);
+        drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
         // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
-        const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
-        const double ratio = wd[j] / std::max(d_i, 1e-300);
-        const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
+        const std::uint32_t j3 = 3 * idx[k];
+        const double d_i = WN[j3] * t.dx + WN[j3 + 1] * t.dy + WN[j3 + 2] * t.dz - wd[idx[k]];
+        const double ratio = wd[idx[k]] / std::max(d_i, 1e-300);
+        const double wall_scale = 1.0 + (d_i > wd[idx[k]] / beta_max ? ratio : beta_max);
         const double wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
-        const double ux = fj > 0 ? vx : wx, uy = fj > 0 ? vy : wy, uz = fj > 0 ? vz : wz;
-        const double vol = mj / rej;
-        gxx -= vol * ux * gx; gxy -= vol * ux * gy; gxz -= vol * ux * gz;
-        gyx -= vol * uy * gx; gyy -= vol * uy * gy; gyz -= vol * uy * gz;
-        gzx -= vol * uz * gx; gzy -= vol * uz * gy; gzz -= vol * uz * gz;
+        const double ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
+        const double vol = t.mj / t.rej;
+        gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
+        gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
+        gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
       }
     } else {
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
       for (std::uint32_t k = k0; k < k1; ++k) {
-        const std::uint32_t j = idx[k], j3 = 3 * j;
-        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
-                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
-        const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
-        const double F = kernel_F(R, r);
-        const double gx = F * dx, gy = F * dy, gz = F * dz;
-        const double vx = vxi - V[j3], vy = vyi - V[j3 + 1], vz = vzi - V[j3 + 2];
-        const double mj = ms[j], rej = re[j], fj = ff[j];
-        drho += mj * (vx * gx + vy * gy + vz * gz);
-        const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * dx + up.y * dy + up.z * dz);
-        diffusion -= fj * drho_dyn * F * r2 / (r2 + eta2) * (mj / rs[j]);
-        const double vr = vx * dx + vy * dy + vz * dz;
-        const double mu_av = h * vr / (r2 + av_eps);
-        const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + rej));
-        const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
-        const double s = mj * (pr2i + pr2[j] + pi);
-        ax -= s * gx; ay -= s * gy; az -= s * gz;
+        const PairTerms t = pair_terms(k);
+        drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
       }
     }
     drho_[i] = drho + dd_coef * diffusion;
