@@ -152,12 +152,10 @@ double column(const NamedValues& row, const std::string& name) {
   throw std::runtime_error("no column " + name);
 }
 
-// Kato A from release to the scene's end time (4 s), every output written. At dx = 0.03 m rather than the
-// preview's 0.02 m: the preview takes about ten minutes on this machine, too long for the suite
-// (docs/kato.md has the preview and its figures).
+// Kato A preview (dx = 0.02 m) from release to the scene's end time (4 s), every output written (frames once
+// a second, to keep the files small). About five minutes on one thread of this machine.
 TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
-  const json patch = {{"resolution", {{"dx", 0.03}}}, {"output", {{"frame_interval", 1.0}}},
-                      {"flume", {{"metrics", {{"deposit_cell", 0.06}}}}}};
+  const json patch = {{"output", {{"frame_interval", 1.0}}}};
   const Scene s = load_scene("kato-a-preview.json", patch);
   const auto dir = std::filesystem::temp_directory_path() / "snowsph_test_kato_a";
   std::filesystem::remove_all(dir);
@@ -180,7 +178,8 @@ TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
   const double dx = s.solver.dx;
 
   // Mass: every particle is on the flume or counted lost, and their masses add up to the release.
-  EXPECT_EQ(r.fluid_particles, s.flume->release_nodes ? 11u * 11u * 11u : 10u * 10u * 10u);
+  const std::size_t per_side = static_cast<std::size_t>(std::lround(0.3 / dx)) + (s.flume->release_nodes ? 1 : 0);
+  EXPECT_EQ(r.fluid_particles, per_side * per_side * per_side);
   EXPECT_NEAR(a.on_flume_kg + a.lost_kg, a.total_kg, 1e-12 * a.total_kg);
   EXPECT_NEAR(a.total_kg, r.initial_mass, 1e-12 * a.total_kg);
   EXPECT_LT(a.lost_kg, 0.5 * a.total_kg);
@@ -200,7 +199,9 @@ TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
   ASSERT_TRUE(a.bounds_m);
   const FlumeProfile& prof = s.flume->profile;
   EXPECT_GT((*a.bounds_m)[0], prof.point(prof.foot_s() - 1.5).x);
-  EXPECT_LE((*a.bounds_m)[2], prof.end_x() + 1e-9);
+  // The footprint's box is made of whole deposit cells, so its far edge may pass the flume's end by less than
+  // one cell (the cell that holds the last snow).
+  EXPECT_LT((*a.bounds_m)[2], prof.end_x() + a.deposit.cell);
   EXPECT_GT(a.area_m2, 0.05);
   EXPECT_GT(a.volume_m3, 0.5 * 0.027);
   EXPECT_GT(a.max_at_m[0], prof.point(prof.foot_s() - 1.5).x);
