@@ -162,7 +162,7 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
 
   std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor (rates in p-steps/s) ==\n");
   std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), both at the same thread count;\n"
-              "       'scalar' uses the one-lane FMA rate (our pair loops are not vectorised). Water cases only.\n");
+              "       'scalar' uses the one-lane FMA rate (for comparison: the pair loops are AVX-512 code). Water cases only.\n");
   std::printf("%-26s %6s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %9s\n", "case", "eff_2t", "B/p 1t", "B/p 2t",
               "flop/p-st", "B/p-st", "floor 1t", "meas 1t", "x", "floor 2t", "meas 2t", "x", "scalar 2t");
   for (const auto& c : cases) {

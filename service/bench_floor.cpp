@@ -23,28 +23,28 @@ namespace snowsph::cli::bench {
 OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_entries, double fluid,
                  double wall) {
   // Flops per directed pair within 2h and evaluation, inviscid water without density diffusion (the dam
-  // break's configuration), an FMA counted as 2, sqrt and division as 1 each:
-  //  pass 1 (continuity): d = xi - xj 3, r2 5, sqrt 1, F(r) 6 (R = r/h 1; 7/8 of the pairs lie in the outer
-  //    shell 1 <= R < 2 with 5 more, 1/8 inside with 3 more), grad W = F d 3, vij 3, drho += m vij.gradW 7 = 28;
-  //  pass 2 (momentum, fluid i only): d, r2, sqrt, F, grad W 18, pair mean density 2, vij and v.r 8, the
-  //    viscosity term for approaching pairs 8 (half the pairs: 4), a -= m (Pi/rho2 + Pj/rho2 + Pi_ij) grad W 9 = 41.
-  constexpr double kPass1 = 28, kPass2 = 41;
-  // Per particle and step: fluid 91 (equation of state 9 per evaluation, the passes' epilogues 5, the time
+  // break's configuration), an FMA counted as 2, sqrt and division as 1 each. One walk of the list per
+  // evaluation (solver/src/rates_fused.cpp):
+  //  fluid i: d = xi - xj 3, r2 5, sqrt 1, F(r) 6 (R = r/h 1; 7/8 of the pairs lie in the outer shell
+  //    1 <= R < 2 with 5 more, 1/8 inside with 3 more), grad W = F d 3, vij 3, drho += m vij.gradW 7, pair
+  //    mean density 2, v.r 5, the viscosity term for approaching pairs 8 (half the pairs: 4),
+  //    a -= m (Pi/rho2 + Pj/rho2 + Pi_ij) grad W 9 = 48;
+  //  wall i (continuity only): d, r2, sqrt, F, grad W 18, vij 3, drho 7 = 28.
+  constexpr double kFluidPair = 48, kWallPair = 28;
+  // Per particle and step: fluid 86 (equation of state 9 per evaluation, the pass's epilogue 5, the time
   // step's norms 12, predictor 14, corrector 28, check 1, list-age check 8); wall 28 (EOS, epilogue, density).
-  constexpr double kFluid = 91, kWall = 28;
+  constexpr double kFluid = 86, kWall = 28;
   OpCount c;
-  c.flops = 2 * (kPass1 + kPass2) * (pairs_ff + pairs_fw) + 2 * kPass1 * pairs_wf + kFluid * fluid + kWall * wall;
+  c.flops = 2 * kFluidPair * (pairs_ff + pairs_fw) + 2 * kWallPair * pairs_wf + kFluid * fluid + kWall * wall;
   // Bytes streamed per step, counting each array a loop touches once per loop (a neighbour's data is reused
   // from cache: particles are stored in cell order) and writes once (no write-allocate):
-  //  the list: 4 B per entry (with the skin) and 4 B offset, read by pass 1 and 2 of both evaluations for a
-  //    fluid particle (4 reads), by pass 1 of both for a wall particle (2 reads); list_entries is the total of
-  //    both, split here in proportion to the entries that are fluid-owned (pairs_ff + pairs_fw);
-  //  per fluid particle 898 B: EOS 37 x 2, pass 1 61 x 2, pass 2 93 x 2, time step 52, predictor 205,
-  //    corrector 149, list-age check 49, state check 61; per wall particle 430 B likewise.
-  const double owned_f = pairs_ff + pairs_fw, all = owned_f + pairs_wf;
-  const double share_f = all > 0 ? owned_f / all : 1;
-  c.bytes = 4 * 4 * (list_entries * share_f + fluid) + 2 * 4 * (list_entries * (1 - share_f) + wall) +
-            898 * fluid + 430 * wall;
+  //  the list: 4 B per entry (with the skin) and 4 B offset, read once per evaluation (2 reads a step);
+  //    list_entries is the total, split here in proportion to the entries that are fluid-owned
+  //    (pairs_ff + pairs_fw);
+  //  per fluid particle 826 B: EOS 37 x 2, the pass 118 x 2 (x, v, rho, m, rho_eff, P/rho^2, the fluid mask
+  //    read, drho and a written), time step 52, predictor 205, corrector 149, list-age check 49, state check
+  //    61; per wall particle 430 B likewise.
+  c.bytes = 2 * 4 * (list_entries + fluid + wall) + 826 * fluid + 430 * wall;
   return c;
 }
 
