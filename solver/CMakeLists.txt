@@ -6,6 +6,7 @@ add_library(snowsph_core STATIC
   src/neighbor_search.cpp
   src/geometry.cpp
   src/simulation.cpp
+  src/rates.cpp
   src/rates_fused.cpp
   src/vtk_writer.cpp
   src/metrics.cpp

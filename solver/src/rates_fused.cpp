@@ -1,6 +1,6 @@
 // The rates in one walk of the neighbour list, for every run whose momentum equation does not wait for the
 // viscous stress: inviscid fluid, and the implicit treatment (its viscous term is solved after the step,
-// implicit_viscosity.cpp). The two-pass evaluate() in simulation.cpp remains for the explicit viscous forms,
+// implicit_viscosity.cpp). The two-pass evaluate() in rates.cpp remains for the explicit viscous forms,
 // whose force needs every neighbour's stress first.
 //
 // Why a second version of the same sums: the pair loop is most of a step (docs/performance.md). One walk

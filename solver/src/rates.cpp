@@ -1,0 +1,190 @@
+// The rates of change at the current state, in two passes over the neighbour list: continuity and the
+// velocity gradient, then momentum. Used when the force needs every neighbour's viscous stress first (the
+// explicit viscous forms); every other run takes the one-pass loop of rates_fused.cpp, dispatched from here.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "snowsph/physics.hpp"
+#include "snowsph/simulation.hpp"
+
+namespace snowsph {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+// Seconds since t, and t reset to now (the phase timer).
+double lap(Clock::time_point& t) {
+  const Clock::time_point now = Clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
+}  // namespace
+// Deviatoric strain rate at particle i from the SPH velocity gradient (eq 26-28) of the field vel:
+// G_ab = -sum_j V_j (v_i - v_j)_a (grad_i W_ij)_b. Wall partners carry Morris' no-slip velocity
+// (physics::no_slip_ratio); walls themselves are fixed.
+Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const {
+  double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  const bool periodic = search_.any_periodic();
+  const bool fluid_i = P_.is_fluid(i);
+  const Vec3 xi = P_.x[i], vi = vel[i];
+  for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+    const std::uint32_t j = nl_.index[k];
+    const Vec3 d = periodic ? search_.displacement(xi, P_.x[j]) : xi - P_.x[j];
+    const Vec3 gw = kernel_.F(std::sqrt(dot(d, d))) * d;
+    const double vol = P_.mass[j] / rho_eff_[j];
+    const Vec3 vij = P_.is_fluid(j) ? vi - vel[j]
+                     : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
+                               : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * vel[j];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) G[a][b] -= vol * vij[a] * gw[b];
+  }
+  return physics::deviatoric_strain_rate(G, cfg_.dim);
+}
+
+// Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
+void Simulation::evaluate(bool viscosity_needed) {
+  auto t_phase = Clock::now();
+  const std::size_t n = P_.size();
+  p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
+  const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
+  const double mu = cfg_.material.viscosity;
+  // The implicit treatment takes mu_eq from the half-step evaluation only, so the first one skips it.
+  const bool viscous = cfg_.material.viscous() && viscosity_needed;
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
+  const bool implicit = cfg_.material.treatment == ViscosityTreatment::Implicit;
+  // The cap belongs to the explicit treatment; the implicit solve takes mu_eq as it is.
+  const double mu_cap = implicit ? std::numeric_limits<double>::infinity() : cfg_.viscosity_cap();
+  if (viscous) mu_.resize(n);
+  std::int64_t capped = 0;
+  double mu_max = viscous && !bingham ? mu : 0.0;
+  if (viscous) tau_.resize(n);
+  const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
+  const bool periodic = search_.any_periodic();
+  const double delta = cfg_.density_diffusion.delta;
+  const double dd_coef = 2.0 * delta * h * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
+  const double eta2 = 0.01 * h * h;
+  const double g_mag = cfg_.g_magnitude();
+  const Vec3 up = g_mag > 0 ? cfg_.gravity * (-1.0 / g_mag) : Vec3{};
+  const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);  // linearised hydrostatic density difference per m
+  // (eta2 = 0.01 h^2 also guards the Morris viscous term below.)
+
+  const std::size_t na = active_.size();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
+    const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
+    p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
+    rho_eff_[i] = r;
+    p_rho2_[i] = p_[i] / (r * r);
+  }
+  if (!viscous || implicit) {
+    // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
+    phase_.density += lap(t_phase);
+    if (periodic) evaluate_fused<true>(viscous);
+    else evaluate_fused<false>(viscous);
+    phase_.forces += lap(t_phase);
+    return;
+  }
+
+  // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    double drho = 0, diffusion = 0;
+    const Vec3 xi = x[i], vi = v[i];
+    const bool fluid_i = P_.is_fluid(i);
+    // Velocity gradient G_ab = -sum_j V_j (v_i - v_j)_a (grad_i W_ij)_b in the same pass (as strain_rate()).
+    double G[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl_.index[k];
+      const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
+      const double r2 = dot(d, d);
+      const double Fij = kernel_.F(std::sqrt(r2));
+      const Vec3 gw = Fij * d;  // grad_i W_ij
+      const Vec3 vij = vi - v[j];
+      drho += m[j] * dot(vij, gw);
+      if (viscous) {
+        const double vol = m[j] / rho_eff_[j];
+        const Vec3 vg = P_.is_fluid(j) ? vij
+                        : fluid_i ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi
+                                  : (-1.0 - physics::no_slip_ratio(P_.wall_normal[i], P_.wall_depth[i], -1.0 * d)) * v[j];
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) G[a][b] -= vol * vg[a] * gw[b];
+      }
+      if (delta > 0 && fluid_i && P_.is_fluid(j)) {
+        // psi_ij . grad_i W_ij with psi_ij = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2): fluid pairs only.
+        const double drho_dyn = (rho[j] - rho[i]) - rhoH_coef * dot(up, d);
+        diffusion -= drho_dyn * Fij * r2 / (r2 + eta2) * (m[j] / rho[j]);
+      }
+    }
+    drho_[i] = drho + dd_coef * diffusion;
+    if (viscous) {
+      const Sym3 eps = physics::deviatoric_strain_rate(G, cfg_.dim);
+      double mu_i = mu;
+      if (bingham) {
+        // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11), then the cap.
+        mu_i = bmc.viscosity(rheology::shear_rate(eps), p_[i]);
+        if (mu_i > mu_cap) { mu_i = mu_cap; capped += fluid_i; }
+        mu_max = std::max(mu_max, mu_i);
+      }
+      mu_[i] = mu_i;
+      tau_[i] = eps.scaled(mu_i);
+    }
+  }
+
+  // Cap statistics count fluid particles only (a wall's mu_eq is never used: see the Morris term below).
+  if (bingham && viscous) { cap_hits_ += capped; mu_evals_ += static_cast<std::int64_t>(n_fluid_); }
+  mu_max_ = mu_max;
+  phase_.density += lap(t_phase);
+
+  // Pass 2: momentum for fluid particles; boundary particles stay fixed.
+  const auto& av = cfg_.art_visc;
+  const Vec3 g = cfg_.gravity;
+  // Explicit viscous force, in one of two forms (the implicit solve applies the Morris form after the step).
+  const bool viscous_force = viscous && !implicit;
+  const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
+  const bool morris_form = viscous_force && !tensor_form;
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
+    const Vec3 xi = x[i], vi = v[i];
+    const double pi_r2 = p_rho2_[i];
+    Vec3 a{};
+    Sym3 ti;
+    if (tensor_form) ti = tau_[i].scaled(1.0 / (rho[i] * rho[i]));
+    for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl_.index[k];
+      const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
+      const double r2 = dot(d, d);
+      const Vec3 gw = kernel_.F(std::sqrt(r2)) * d;
+      const double rhoj = rho_eff_[j];
+      const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
+                                                          av.alpha, av.beta, av.epsilon);
+      a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij)) * gw;
+      if (morris_form) {
+        // Morris et al. (1997) eq 30; a wall partner carries the no-slip velocity -(d_b/d_i) v_i.
+        const bool wall = !P_.is_fluid(j);
+        const double mu_sum = mu_[i] + (wall ? mu_[i] : mu_[j]);
+        const double k = m[j] * mu_sum / (rho[i] * rhoj) * kernel_.F(std::sqrt(r2)) * r2 / (r2 + eta2);
+        a += k * (wall ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d)) * vi : vi - v[j]);
+      }
+      if (tensor_form) {
+        const Sym3& tj = tau_[j];
+        const double s = 1.0 / (rhoj * rhoj);
+        const Sym3 sum{ti.xx + tj.xx * s, ti.yy + tj.yy * s, ti.zz + tj.zz * s,
+                       ti.xy + tj.xy * s, ti.xz + tj.xz * s, ti.yz + tj.yz * s};
+        a += m[j] * sum.apply(gw);
+      }
+    }
+    acc_[i] = a + g;
+  }
+  phase_.forces += lap(t_phase);
+}
+
+
+}  // namespace snowsph
