@@ -208,6 +208,7 @@ struct Options {
   double dx = 0, h_factor = 1.3, end = 0.5;
   std::size_t particles = 100000;
   bool obstacle = false;
+  NeighborStorage neighbors = NeighborStorage::VerletList;
   int threads = 1, steps = 5, repeats = 5, warmup = 2;
   std::string scene;
 };
@@ -222,6 +223,10 @@ Options parse(const std::vector<std::string>& args) {
     else if (a == "--end") o.end = std::stod(v);
     else if (a == "--particles") o.particles = static_cast<std::size_t>(int_option(a, v, 100, 20000000));
     else if (a == "--obstacle") o.obstacle = v == "1";
+    else if (a == "--neighbors") {
+      if (v != "verlet_list" && v != "cell_scan") throw UsageError("bench child: --neighbors is verlet_list or cell_scan");
+      o.neighbors = v == "cell_scan" ? NeighborStorage::CellScan : NeighborStorage::VerletList;
+    }
     else if (a == "--threads") o.threads = int_option(a, v, 1, 1024);
     else if (a == "--steps") o.steps = int_option(a, v, 1, 1000000);
     else if (a == "--repeats") o.repeats = int_option(a, v, 1, 1000);
@@ -236,7 +241,8 @@ Options parse(const std::vector<std::string>& args) {
 
 int child_dambreak(const std::vector<std::string>& args) {
   const Options o = parse(args);
-  const Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  s.solver.neighbors = o.neighbors;
   emit("dx", s.solver.dx);
   return measure(s, o.threads, o.warmup, o.repeats, o.steps);
 }
@@ -257,7 +263,8 @@ int child_scene(const std::vector<std::string>& args) {
 // this independent of the resolution: skin and time step both scale with h), and the phase split.
 int child_flow(const std::vector<std::string>& args) {
   const Options o = parse(args);
-  const Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  Scene s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+  s.solver.neighbors = o.neighbors;
   Simulation sim(s.solver, build_particles(s.solver, s.geometry), o.threads);
   sim.reset_phase_times();
   const auto b0 = sim.neighbor_list_builds();

@@ -4,6 +4,7 @@
 #                   parsed), summary.json, the mapping outputs, and the run driver that writes them
 add_library(snowsph_core STATIC
   src/neighbor_search.cpp
+  src/cell_scan.cpp
   src/geometry.cpp
   src/simulation.cpp
   src/rates.cpp

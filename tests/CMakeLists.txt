@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(test_solver
   solver/test_kernel.cpp
   solver/test_neighbor_search.cpp
+  solver/test_cell_scan.cpp
   solver/test_scene_json.cpp
   solver/test_wcsph.cpp
   solver/test_outputs.cpp

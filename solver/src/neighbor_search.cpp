@@ -60,6 +60,56 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
     if (point_cell_[i] != kOut) sorted_[fill[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
 }
 
+int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange* out) const {
+  const auto c = cell_of(p);
+  // Squared gaps from p to its cell's lower and upper faces, as in find_neighbors() (0: no skipping there).
+  double lo2[3] = {0, 0, 0}, hi2[3] = {0, 0, 0};
+  for (int a = 0; a < dim_; ++a) {
+    if (period_[a] > 0 || c[a] == 0 || c[a] == n_[a] - 1) continue;
+    const double frac = (p[a] - domain_.min[a]) * inv_cell_[a] - c[a];
+    const double lo = frac / inv_cell_[a], hi = (1.0 - frac) / inv_cell_[a];
+    lo2[a] = lo * lo;
+    hi2[a] = hi * hi;
+  }
+  const double reach2 = reach * reach * (1.0 + 1e-9);
+  int count = 0;
+  const int dz = dim_ == 3 ? 1 : 0;
+  auto add = [&](std::size_t first_cell, std::size_t last_cell) {  // cells first..last of one row
+    const std::uint32_t b = cell_start_[first_cell], e = cell_start_[last_cell + 1];
+    if (e > b) out[count++] = SlotRange{b, e};
+  };
+  for (int oz = -dz; oz <= dz; ++oz)
+    for (int oy = -1; oy <= 1; ++oy) {
+      int cy = c[1] + oy, cz = c[2] + oz;
+      if (cy < 0 || cy >= n_[1]) {
+        if (period_[1] > 0) cy = (cy + n_[1]) % n_[1];
+        else continue;
+      }
+      if (cz < 0 || cz >= n_[2]) {
+        if (period_[2] > 0) cz = (cz + n_[2]) % n_[2];
+        else continue;
+      }
+      const double gap2 = (oy < 0 ? lo2[1] : oy > 0 ? hi2[1] : 0.0) + (oz < 0 ? lo2[2] : oz > 0 ? hi2[2] : 0.0);
+      if (gap2 > reach2) continue;
+      int x0 = c[0] - 1, x1 = c[0] + 1;
+      if (gap2 + lo2[0] > reach2) x0 = c[0];
+      if (gap2 + hi2[0] > reach2) x1 = c[0];
+      if (period_[0] > 0 && (x0 < 0 || x1 >= n_[0])) {  // the row wraps: two ranges (n_[0] >= 3)
+        if (x0 < 0) { add(linear(n_[0] - 1, cy, cz), linear(n_[0] - 1, cy, cz)); add(linear(0, cy, cz), linear(x1, cy, cz)); }
+        else { add(linear(x0, cy, cz), linear(n_[0] - 1, cy, cz)); add(linear(0, cy, cz), linear(0, cy, cz)); }
+        continue;
+      }
+      add(linear(std::max(x0, 0), cy, cz), linear(std::min(x1, n_[0] - 1), cy, cz));
+    }
+  return count;
+}
+
+std::size_t NeighborhoodSearch::max_cell_count() const {
+  std::uint32_t m = 0;
+  for (std::size_t c = 0; c + 1 < cell_start_.size(); ++c) m = std::max(m, cell_start_[c + 1] - cell_start_[c]);
+  return m;
+}
+
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
                                         std::vector<std::uint8_t>& mark) const {
   const std::size_t n = points.size();

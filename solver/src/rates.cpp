@@ -84,6 +84,7 @@ void Simulation::evaluate(bool viscosity_needed) {
   if (!viscous || implicit) {
     // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
     phase_.density += lap(t_phase);
+    if (cfg_.neighbors == NeighborStorage::CellScan) scan_.refresh(x, threads_);
     if (periodic) evaluate_fused<true>(viscous);
     else evaluate_fused<false>(viscous);
     phase_.forces += lap(t_phase);

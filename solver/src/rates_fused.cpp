@@ -17,6 +17,8 @@
 #include <cmath>
 #include <limits>
 
+#include <omp.h>
+
 #include "snowsph/physics.hpp"
 #include "snowsph/simulation.hpp"
 
@@ -43,7 +45,8 @@ void Simulation::evaluate_fused(bool viscous) {
   const double* rs = rho.data(); const double* ms = m.data(); const double* re = rho_eff_.data();
   const double* pr2 = p_rho2_.data(); const double* ff = fluid_f_.data();
   const double* wd = P_.wall_depth.data();
-  const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* idx = nl_.index.data();
+  const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
+  const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* list = nl_.index.data();
   const Vec3 L = search_.periods();
 
   const double h = kernel_.h(), inv_h = 1.0 / h, alpha = kernel_.alpha();
@@ -80,7 +83,16 @@ void Simulation::evaluate_fused(bool viscous) {
     const std::size_t i = active_[a];
     const double xi = x[i].x, yi = x[i].y, zi = x[i].z;
     const double vxi = v[i].x, vyi = v[i].y, vzi = v[i].z;
-    const std::uint32_t k0 = off[i], k1 = off[i + 1];
+    // The partners: idx[k0 .. k1) of the list, or of this thread's buffer filled by the scan (walls: fluid only).
+    const std::uint32_t* idx = list;
+    std::uint32_t k0 = 0, k1 = 0;
+    if (scan) {
+      std::uint32_t* buf = scan_buf_[static_cast<std::size_t>(omp_get_thread_num())].data();
+      k1 = static_cast<std::uint32_t>(scan_.neighbors(i, x[i], ff[i] == 0.0, buf));
+      idx = buf;
+    } else {
+      k0 = off[i]; k1 = off[i + 1];
+    }
     if (ff[i] == 0.0) {
       // A boundary particle: continuity only (eq 24); its partners are all fluid.
       double drho = 0;

@@ -94,6 +94,7 @@ SceneLoad parse_scene(const json& doc) {
   if (const json ee = r.get("/error_estimate"); ee.is_boolean()) s.run.error_estimate = ee.get<bool>();
   c.dx = r.number("/resolution/dx", 0.01);
   c.h_factor = r.number("/resolution/h_factor", 1.3);
+  c.neighbors = r.get("/resolution/neighbors") == "cell_scan" ? NeighborStorage::CellScan : NeighborStorage::VerletList;
   c.rho0 = r.number("/fluid/rho0", 1000);
   c.gamma = r.number("/fluid/gamma", 7);
   c.sound_speed_factor = r.number("/fluid/sound_speed_factor", 10);
@@ -239,6 +240,9 @@ SceneLoad parse_scene(const json& doc) {
         r.fail("/domain/periodic/" + std::to_string(a), r.at("/domain/periodic"),
                "periodic axis spans " + std::to_string(c.domain.max[a] - c.domain.min[a]) +
                    " m, needs at least 3 search radii (6.6h = " + std::to_string(6.6 * c.h()) + " m)");
+    if (c.neighbors == NeighborStorage::CellScan && c.material.viscous())
+      r.fail("/resolution/neighbors", r.at("/resolution/neighbors"),
+             "cell_scan needs an inviscid material (newtonian, viscosity 0): the viscous terms walk a stored list");
     if (c.sound_speed == 0 && !(c.c0() > 0))
       r.fail("/fluid/sound_speed", nullptr, "c0 = factor*sqrt(2 g H) is 0 (no gravity or depth): give sound_speed");
     for (std::size_t i = 0; i < s.geometry.blocks.size(); ++i) {

@@ -43,11 +43,14 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
     : cfg_(cfg),
       kernel_(cfg.h(), cfg.dim),
       search_(2.0 * cfg.h() * (1.0 + kSkinFraction), cfg.domain, cfg.periodic, cfg.dim),
+      scan_(2.0 * cfg.h()),
       P_(std::move(initial)),
       threads_(std::max(1, threads)),
       B_(cfg.tait_B()),
       c0_(cfg.c0()) {
   if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
+  if (cfg.neighbors == NeighborStorage::CellScan && cfg.material.viscous())
+    throw std::invalid_argument("neighbors = cell_scan needs an inviscid material: the viscous terms walk a stored list");
   n_fluid_ = P_.count(Kind::Fluid);
   dt_stats_.min = std::numeric_limits<double>::infinity();
   skin_ = 2.0 * cfg.h() * kSkinFraction;
@@ -103,7 +106,13 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     bin_mask_.assign(nb, 1);
     search_.update(P_.x);
   }
-  search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
+  if (cfg_.neighbors == NeighborStorage::CellScan) {
+    scan_.rebin(search_, fluid_mask_);
+    scan_buf_.resize(static_cast<std::size_t>(threads_));
+    for (auto& b : scan_buf_) b.resize(scan_.capacity());
+  } else {
+    search_.find_neighbors(P_.x, nl_, threads_, nullptr, &passive_);
+  }
   active_.clear();
   for (std::size_t i = 0; i < nb; ++i)
     if (bin_mask_[i]) active_.push_back(static_cast<std::uint32_t>(i));
@@ -177,9 +186,24 @@ std::vector<double> Simulation::viscosity() const {
 }
 
 double Simulation::mean_neighbors() const {
+  const double r2 = 4.0 * kernel_.h() * kernel_.h();
+  if (cfg_.neighbors == NeighborStorage::CellScan && n_fluid_ > 0) {
+    std::vector<std::uint32_t> buf(scan_.capacity());
+    CellScan scan(2.0 * kernel_.h());  // positions as they are now (scan_ holds the last evaluation's)
+    scan.rebin(search_, fluid_mask_);
+    scan.refresh(P_.x, 1);
+    std::size_t s = 0;
+    for (const std::uint32_t i : fluid_idx_) {
+      const std::size_t m = scan.neighbors(i, P_.x[i], false, buf.data());
+      for (std::size_t k = 0; k < m; ++k) {
+        const Vec3 d = search_.displacement(P_.x[i], P_.x[buf[k]]);
+        s += dot(d, d) < r2;
+      }
+    }
+    return static_cast<double>(s) / static_cast<double>(n_fluid_);
+  }
   if (nl_.offset.size() != P_.size() + 1 || n_fluid_ == 0) return 0;
   std::size_t s = 0;
-  const double r2 = 4.0 * kernel_.h() * kernel_.h();
   for (std::size_t i = 0; i < P_.size(); ++i)
     if (P_.is_fluid(i))
       for (auto k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {

@@ -72,6 +72,15 @@ TEST(SceneJson, CrossFieldChecks) {
   s["fluid_blocks"][0] = {{"min", {0.0, 0.1}}, {"max", {0.04, 0.3}}};
   l = parse_scene(s);
   EXPECT_TRUE(has(l, "/domain/periodic/0", "6.6h"));
+  // The list-free scan serves inviscid runs only; the field is named with what it needs.
+  s = minimal();
+  s["resolution"]["neighbors"] = "cell_scan";
+  l = parse_scene(s);
+  ASSERT_TRUE(l.ok()) << format_violations(l.violations);
+  EXPECT_EQ(l.scene->solver.neighbors, NeighborStorage::CellScan);
+  s["material"]["viscosity"] = 0.1;
+  l = parse_scene(s);
+  EXPECT_TRUE(has(l, "/resolution/neighbors", "inviscid"));
 }
 
 TEST(SceneJson, MalformedJson) {

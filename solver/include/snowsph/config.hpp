@@ -44,6 +44,10 @@ inline const char* to_string(ViscosityTreatment t) { return t == ViscosityTreatm
 enum class ViscousOperator { Morris, StressTensor };
 
 // The implicit solve's CG preconditioner (implicit_viscosity.hpp says what each costs).
+// Where the neighbours come from (cell_scan.hpp): a Verlet list built every few steps, or a scan of the grid's
+// cells at every evaluation (no list in memory; inviscid fluids only, the viscous forms walk the list).
+enum class NeighborStorage { VerletList, CellScan };
+
 enum class Preconditioner { Jacobi, SymmetricGaussSeidel, IncompleteCholesky };
 inline const char* to_string(Preconditioner p) {
   return p == Preconditioner::Jacobi ? "jacobi"
@@ -95,6 +99,7 @@ struct SolverConfig {
   // Boundary particles that no fluid particle can reach (none in their neighbour cells when the list is built)
   // are skipped entirely: not binned, no density update, no neighbour work. Results are unchanged.
   bool skip_unreached_boundary = true;
+  NeighborStorage neighbors = NeighborStorage::VerletList;
   LossRule loss;               // flume scenes: fluid that fell off is removed and counted
 
   double h() const { return h_factor * dx; }

@@ -42,6 +42,17 @@ class NeighborhoodSearch {
                       std::vector<std::uint8_t>& mark) const;
   // Permutation p such that points[p[0]], points[p[1]], ... are in cell order (valid after update()).
   const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
+  // For a scan without a stored list (cell_scan.hpp): the slots k of cell_order() that hold the candidates
+  // of a point at p (the 3^dim block of cells around p's cell), as ranges [begin, end); the cells that follow
+  // one another along x are one range. Cells wholly farther than `reach` (<= radius) from p are left out
+  // where that is cheap to tell (whole rows, a row's end cells; not on periodic axes or at the grid's edge).
+  // Returns the number of ranges: at most 9 in 3-D, 18 if x is periodic (a row that wraps is two ranges).
+  struct SlotRange { std::uint32_t begin, end; };
+  static constexpr int kMaxRanges = 18;
+  int candidate_ranges(const Vec3& p, double reach, SlotRange* out) const;
+  // The most points binned in any one cell (after update()).
+  std::size_t max_cell_count() const;
+  const Box& domain() const { return domain_; }
   // Fills out with every pair closer than the radius (as binned by the last update()). When `wanted` is
   // given, only points with wanted[i] != 0 get a neighbour list (others get an empty one); all points are
   // still candidates as neighbours. When `passive` is given, pairs of two passive points (passive[i] != 0 and

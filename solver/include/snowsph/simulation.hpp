@@ -10,6 +10,7 @@
 #include "snowsph/config.hpp"
 #include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/kernel.hpp"
+#include "snowsph/cell_scan.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
 
@@ -122,7 +123,9 @@ class Simulation {
   SolverConfig cfg_;
   CubicSplineKernel kernel_;
   NeighborhoodSearch search_;
-  NeighborList nl_;
+  NeighborList nl_;                 // the Verlet list (empty with NeighborStorage::CellScan)
+  CellScan scan_;                   // NeighborStorage::CellScan: the neighbours found afresh at each evaluation
+  std::vector<std::vector<std::uint32_t>> scan_buf_;  // per thread: one particle's neighbours from scan_
   Particles P_;
   int threads_;
   std::size_t n_fluid_ = 0;
