@@ -133,8 +133,10 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
       if (get(f, "rc") != 0 || get(f, "step_s") <= 0) { std::printf("%-26s %3d  failed (rc %g)\n", c.name.c_str(), k + 1, get(f, "rc")); continue; }
       const double n = get(f, "particles"), st = get(f, "step_s");
       // Flowing: the timed steps' list builds replaced by one per steps_per_build steps (measured in motion).
-      const double flow = st - get(f, "builds") * get(f, "build_s") / std::max(1.0, get(f, "steps")) +
-                          (steps_per_build > 0 ? get(f, "build_s") / steps_per_build : 0);
+      // (cell_scan builds no list: its steps are the same at rest and flowing, up to the cheap rebinning.)
+      const bool scan = c.name.find("cell_scan") != std::string::npos;
+      const double flow = scan ? st : st - get(f, "builds") * get(f, "build_s") / std::max(1.0, get(f, "steps")) +
+                                          (steps_per_build > 0 ? get(f, "build_s") / steps_per_build : 0);
       std::printf("%-26s %3d %9.0f %8.0f %7.1f %6.1f %5.0f %9.2f %8.2f %10s %10s %10s %5.2f\n", c.name.c_str(), k + 1, n,
                   get(f, "fluid"), get(f, "mean_neighbors"), get(f, "list_entries") / n, get(f, "steps"), 1e3 * st,
                   1e3 * get(f, "cpu_step_s"),
@@ -269,6 +271,10 @@ int cmd_bench(const std::vector<std::string>& args) {
       cases.push_back({"dambreak " + std::to_string(n / 1000) + "k h=" + hs,
                        {"dambreak", "--particles", std::to_string(n), "--h-factor", hs, "--steps", std::to_string(st),
                         "--repeats", std::to_string(rp)}, {}});
+      // The same without a stored list (resolution.neighbors = cell_scan): the memory figure that matters at 10^6.
+      cases.push_back({"dambreak " + std::to_string(n / 1000) + "k cell_scan",
+                       {"dambreak", "--particles", std::to_string(n), "--h-factor", hs, "--steps", std::to_string(st),
+                        "--repeats", std::to_string(rp), "--neighbors", "cell_scan"}, {}});
     }
   if (want("case"))
     for (const char* h : {"1.30", "1.73"})

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "row_scan.hpp"
+
 namespace snowsph {
 
 NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::array<bool, 3> periodic, int dim)
@@ -132,64 +134,57 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   const double r2 = radius_ * radius_;
   const int nt = std::max(1, threads);
   auto searched = [&](std::size_t i) { return (!wanted || (*wanted)[i]) && !(passive && (*passive)[i]); };
-  const double keep2 = r2 * (1.0 + 1e-9);  // a cell farther than this from the point holds no neighbour
-  // Calls f(j) for every candidate j != i of point i, in a fixed order (cells, then cell order). Cells of the
-  // block that lie wholly beyond the radius (corners and edges, about a quarter of the block's points) are
-  // skipped: the distance from the point to such a cell is the sum over the axes on which the cell is offset
-  // of the squared gap to the own cell's face. Not on periodic axes or in edge cells, where points outside the
-  // domain are binned and a cell's points may lie beyond its box.
-  auto candidates = [&](std::size_t i, auto&& f) {
-    const Vec3& p = points[i];
-    const auto c = cell_of(p);
-    double lo2[3] = {0, 0, 0}, hi2[3] = {0, 0, 0};  // squared gaps to the cell's lower and upper face
-    for (int a = 0; a < dim_; ++a) {
-      if (period_[a] > 0 || c[a] == 0 || c[a] == n_[a] - 1) continue;
-      const double frac = (p[a] - domain_.min[a]) * inv_cell_[a] - c[a];
-      const double lo = frac / inv_cell_[a], hi = (1.0 - frac) / inv_cell_[a];
-      lo2[a] = lo * lo;
-      hi2[a] = hi * hi;
+  // The candidates are found by the vectorised float test of row_scan.hpp over the binned points in slot
+  // order (a copy made here, 13 B per point while the search runs), with the radius enlarged to cover its
+  // rounding; each candidate is then tested exactly, in double precision, as before. Rows and a row's end
+  // cells that lie wholly beyond the radius are not scanned (not on periodic axes or in edge cells).
+  const std::size_t nb = sorted_.size();
+  std::vector<float> xs(nb), ys(nb), zs(nb);
+  std::vector<std::uint8_t> none(nb + 16, 0);
+  double extent = 0;
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(max : extent)
+  for (std::size_t k = 0; k < nb; ++k) {
+    const Vec3 p = points[sorted_[k]] - domain_.min;
+    xs[k] = static_cast<float>(p.x); ys[k] = static_cast<float>(p.y); zs[k] = static_cast<float>(p.z);
+    extent = std::max({extent, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+  }
+  const double r_float = radius_ + detail::margin_for(extent);
+  detail::RowScan scan{xs.data(), ys.data(), zs.data(), none.data(), sorted_.data(),
+                       static_cast<float>(r_float * r_float), {0, 0, 0}, {0, 0, 0}};
+  for (int a = 0; a < 3; ++a) {
+    scan.period[a] = static_cast<float>(period_[a]);
+    scan.inv_period[a] = period_[a] > 0 ? static_cast<float>(1.0 / period_[a]) : 0.0f;
+  }
+  const std::size_t capacity = 27 * max_cell_count() + 16;
+  const bool periodic = any_periodic();
+  // Calls f(j) for every j != i within the radius of point i, in a fixed order (rows of cells, then slots).
+  auto visit = [&](std::size_t i, std::uint32_t* buf, auto&& f) {
+    SlotRange ranges[kMaxRanges];
+    const int nr = candidate_ranges(points[i], radius_, ranges);
+    const Vec3 p = points[i] - domain_.min;
+    const float px = static_cast<float>(p.x), py = static_cast<float>(p.y), pz = static_cast<float>(p.z);
+    const auto self = static_cast<std::uint32_t>(i);
+    const std::size_t m = periodic ? detail::scan_rows<true>(scan, ranges, nr, px, py, pz, self, false, buf)
+                                   : detail::scan_rows<false>(scan, ranges, nr, px, py, pz, self, false, buf);
+    for (std::size_t k = 0; k < m; ++k) {
+      const Vec3 d = displacement(points[i], points[buf[k]]);
+      if (dot(d, d) < r2) f(buf[k]);
     }
-    // The block's cells in for_each_cell_around()'s order (z, y, x offsets; periodic axes wrapped, cells
-    // beyond the others left out), written out here because the offsets are needed for the gap.
-    const int dz = dim_ == 3 ? 1 : 0;
-    for (int oz = -dz; oz <= dz; ++oz)
-      for (int oy = -1; oy <= 1; ++oy)
-        for (int ox = -1; ox <= 1; ++ox) {
-          const int o[3] = {ox, oy, oz};
-          double gap2 = 0;
-          int cc[3];
-          bool skip = false;
-          for (int a = 0; a < 3; ++a) {
-            gap2 += o[a] < 0 ? lo2[a] : o[a] > 0 ? hi2[a] : 0.0;
-            cc[a] = c[a] + o[a];
-            if (cc[a] >= 0 && cc[a] < n_[a]) continue;
-            if (period_[a] > 0) cc[a] = (cc[a] + n_[a]) % n_[a];
-            else skip = true;
-          }
-          if (skip || gap2 > keep2) continue;
-          const std::size_t cell = linear(cc[0], cc[1], cc[2]);
-          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k)
-            if (sorted_[k] != i) f(sorted_[k]);
-        }
   };
   // Two passes over the searched points, counting and then writing each list in its place, so the list is
   // built in `out` alone (no second copy of it in per-thread buffers: the list is most of a simulation's
-  // memory); the cost is a second test of the candidates. Passive points are not searched (scanning 3^dim
-  // cells for each of many wall particles would cost more than all the fluid); their lists are the transpose
-  // of the searched points' passive neighbours.
-  auto visit = [&](std::size_t i, auto&& f) {
-    candidates(i, [&](std::uint32_t j) {
-      const Vec3 d = displacement(points[i], points[j]);
-      if (dot(d, d) < r2) f(j);
-    });
-  };
+  // memory). Passive points are not searched (scanning 3^dim cells for each of many wall particles would
+  // cost more than all the fluid); their lists are the transpose of the searched points' passive neighbours.
   std::vector<std::uint32_t>& fill = scratch_b_;  // passive points: list length, then next free slot
   fill.assign(passive ? n : 0, 0);
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+#pragma omp parallel num_threads(nt)
+  {
+  std::vector<std::uint32_t> buf(capacity);
+#pragma omp for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;
     std::uint32_t c = 0;
-    visit(i, [&](std::uint32_t j) {
+    visit(i, buf.data(), [&](std::uint32_t j) {
       ++c;
       if (passive && (*passive)[j]) {
 #pragma omp atomic
@@ -198,17 +193,22 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     });
     out.offset[i + 1] = c;
   }
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint64_t end = std::uint64_t{out.offset[i]} + (passive && (*passive)[i] ? fill[i] : out.offset[i + 1]);
     if (end > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
     out.offset[i + 1] = static_cast<std::uint32_t>(end);
   }
   out.index.resize(out.offset[n]);
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+#pragma omp parallel num_threads(nt)
+  {
+  std::vector<std::uint32_t> buf(capacity);
+#pragma omp for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;
     std::uint32_t* dst = out.index.data() + out.offset[i];
-    visit(i, [&](std::uint32_t j) { *dst++ = j; });
+    visit(i, buf.data(), [&](std::uint32_t j) { *dst++ = j; });
+  }
   }
   if (!passive) return;
   // Append each searched point to the lists of its passive neighbours in point order, so every list's order

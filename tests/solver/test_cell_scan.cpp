@@ -58,7 +58,9 @@ void check_scan(const Box& box, std::array<bool, 3> periodic, int dim, unsigned 
         ASSERT_NE(j, i);
         const Vec3 d = ns.displacement(p[i], p[j]);
         ASSERT_LT(std::sqrt(dot(d, d)), r + 2 * margin) << i << " " << j;  // margin, plus its own rounding
-        if (fluid_only) ASSERT_TRUE(fluid[j]);
+        if (fluid_only) {
+          ASSERT_TRUE(fluid[j]);
+        }
       }
       for (std::size_t j = 0; j < p.size(); ++j) {
         if (j == i || (fluid_only && !fluid[j])) continue;

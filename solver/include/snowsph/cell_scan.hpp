@@ -8,7 +8,7 @@
 // store. The price is that test, twice per step, in place of one list build every few steps.
 //
 // The test is made in single precision with the radius enlarged by a margin that covers its rounding (8
-// float epsilons of the domain's size), so every pair closer than the radius in double precision is found;
+// float epsilons of the largest coordinate), so every pair closer than the radius in double precision is found;
 // the few found beyond it are harmless to the SPH sums, whose kernel is exactly zero there.
 // Not thread-safe for refresh()/rebin(); neighbors() may be called from many threads at once.
 #pragma once
@@ -35,8 +35,6 @@ class CellScan {
   std::size_t capacity() const { return capacity_; }
 
  private:
-  template <bool Periodic>
-  std::size_t scan(std::size_t i, const Vec3& xi, bool fluid_only, std::uint32_t* out) const;
   double radius_;
   const NeighborhoodSearch* search_ = nullptr;
   std::vector<float> xs_, ys_, zs_;   // slot k: position of point cell_order()[k] - domain min, m
