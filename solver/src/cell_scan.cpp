@@ -15,24 +15,11 @@ void CellScan::rebin(const NeighborhoodSearch& search, const std::vector<std::ui
   std::fill(fluid_.begin() + static_cast<std::ptrdiff_t>(order.size()), fluid_.end(), 0);
   capacity_ = 27 * search.max_cell_count() + 16;  // at most 3^3 cells, none fuller than the fullest; 16 spare
   origin_ = search.domain().min;
-  const Vec3 L = search.periods();
-  for (int a = 0; a < 3; ++a) {
-    period_[a] = static_cast<float>(L[a]);
-    inv_period_[a] = L[a] > 0 ? static_cast<float>(1.0 / L[a]) : 0.0f;
-  }
+  detail::set_periods(search.periods(), period_, inv_period_);
 }
 
 void CellScan::refresh(const std::vector<Vec3>& x, int threads) {
-  const auto& order = search_->cell_order();
-  const std::size_t n = order.size();
-  xs_.resize(n); ys_.resize(n); zs_.resize(n);
-  double extent = 0;  // the largest coordinate magnitude, for the float test's margin
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : extent)
-  for (std::size_t k = 0; k < n; ++k) {
-    const Vec3 p = x[order[k]] - origin_;
-    xs_[k] = static_cast<float>(p.x); ys_[k] = static_cast<float>(p.y); zs_[k] = static_cast<float>(p.z);
-    extent = std::max({extent, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-  }
+  const double extent = detail::slot_positions(x, search_->cell_order(), origin_, xs_, ys_, zs_, threads);
   const double r = radius_ + detail::margin_for(extent);
   r2_ = static_cast<float>(r * r);
   // Cells are skipped by their gap from the point *now*, but a neighbour sits in the cell it was binned in,

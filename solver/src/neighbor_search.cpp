@@ -138,23 +138,13 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   // order (a copy made here, 13 B per point while the search runs), with the radius enlarged to cover its
   // rounding; each candidate is then tested exactly, in double precision, as before. Rows and a row's end
   // cells that lie wholly beyond the radius are not scanned (not on periodic axes or in edge cells).
-  const std::size_t nb = sorted_.size();
-  std::vector<float> xs(nb), ys(nb), zs(nb);
-  std::vector<std::uint8_t> none(nb + 16, 0);
-  double extent = 0;
-#pragma omp parallel for num_threads(nt) schedule(static) reduction(max : extent)
-  for (std::size_t k = 0; k < nb; ++k) {
-    const Vec3 p = points[sorted_[k]] - domain_.min;
-    xs[k] = static_cast<float>(p.x); ys[k] = static_cast<float>(p.y); zs[k] = static_cast<float>(p.z);
-    extent = std::max({extent, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-  }
+  std::vector<float> xs, ys, zs;
+  const double extent = detail::slot_positions(points, sorted_, domain_.min, xs, ys, zs, nt);
+  const std::vector<std::uint8_t> none(sorted_.size() + 16, 0);  // no fluid flags: every candidate is wanted
   const double r_float = radius_ + detail::margin_for(extent);
   detail::RowScan scan{xs.data(), ys.data(), zs.data(), none.data(), sorted_.data(),
                        static_cast<float>(r_float * r_float), {0, 0, 0}, {0, 0, 0}};
-  for (int a = 0; a < 3; ++a) {
-    scan.period[a] = static_cast<float>(period_[a]);
-    scan.inv_period[a] = period_[a] > 0 ? static_cast<float>(1.0 / period_[a]) : 0.0f;
-  }
+  detail::set_periods(periods(), scan.period, scan.inv_period);
   const std::size_t capacity = 27 * max_cell_count() + 16;
   const bool periodic = any_periodic();
   // Calls f(j) for every j != i within the radius of point i, in a fixed order (rows of cells, then slots).

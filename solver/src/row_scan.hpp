@@ -7,9 +7,11 @@
 // vector (the compressing store to memory is microcoded and slow on AMD Zen 4), so `out` needs 16 spare
 // entries beyond the candidates. The caller chooses a radius that covers the float rounding (margin_for()).
 #pragma once
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <vector>
 #if defined(__AVX512F__)
 #include <immintrin.h>
 #endif
@@ -31,6 +33,31 @@ struct RowScan {
 // The radius enlargement that makes a float test find every pair a double test finds: 8 float epsilons of
 // the largest coordinate magnitude (relative to the origin).
 inline double margin_for(double max_coordinate) { return 8.0 * FLT_EPSILON * max_coordinate; }
+
+// xs, ys, zs (resized) <- points[order[k]] - origin in single precision, slot k; returns the largest
+// coordinate magnitude (for margin_for()).
+inline double slot_positions(const std::vector<Vec3>& points, const std::vector<std::uint32_t>& order,
+                             const Vec3& origin, std::vector<float>& xs, std::vector<float>& ys,
+                             std::vector<float>& zs, int threads) {
+  const std::size_t n = order.size();
+  xs.resize(n); ys.resize(n); zs.resize(n);
+  double extent = 0;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : extent)
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3 p = points[order[k]] - origin;
+    xs[k] = static_cast<float>(p.x); ys[k] = static_cast<float>(p.y); zs[k] = static_cast<float>(p.z);
+    extent = std::max({extent, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+  }
+  return extent;
+}
+
+// The periods of a search's axes and their inverses in single precision (0 and 0 where not periodic).
+inline void set_periods(const Vec3& L, float period[3], float inv_period[3]) {
+  for (int a = 0; a < 3; ++a) {
+    period[a] = static_cast<float>(L[a]);
+    inv_period[a] = L[a] > 0 ? static_cast<float>(1.0 / L[a]) : 0.0f;
+  }
+}
 
 // Writes the indices of the points in `ranges` within the radius of (px, py, pz), except `self` (and except
 // non-fluid points when fluid_only), in slot order; returns their number.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "point_sets.hpp"
 #include "scene_fixture.hpp"
 #include "snowsph/cell_scan.hpp"
 #include "snowsph/geometry.hpp"
@@ -15,13 +16,7 @@ using namespace snowsph;
 
 namespace {
 
-std::vector<Vec3> random_points(std::size_t n, const Box& b, int dim, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::vector<Vec3> p(n);
-  for (auto& x : p)
-    for (int a = 0; a < dim; ++a) x[a] = std::uniform_real_distribution<double>(b.min[a], b.max[a])(rng);
-  return p;
-}
+using test::random_points;
 
 // Bins the points, moves each by up to `shift` (less than half the grid's skin), then checks that the scan of
 // every point finds every other point within r (fluid ones only when asked) and none beyond r plus the

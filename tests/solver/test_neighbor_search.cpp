@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <random>
 
+#include "point_sets.hpp"
 #include "snowsph/neighbor_search.hpp"
 
 using namespace snowsph;
@@ -39,13 +40,7 @@ void expect_same(const std::vector<Vec3>& p, double r, const Box& box, std::arra
   EXPECT_EQ(total, nl.total());
 }
 
-std::vector<Vec3> random_points(std::size_t n, const Box& b, int dim, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::vector<Vec3> p(n);
-  for (auto& x : p)
-    for (int a = 0; a < dim; ++a) x[a] = std::uniform_real_distribution<double>(b.min[a], b.max[a])(rng);
-  return p;
-}
+using test::random_points;
 
 }  // namespace
 
