@@ -212,47 +212,32 @@ void ImplicitViscositySolver::precondition(const Particles& P, const NeighborLis
   }
 }
 
-ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const NeighborList& nl,
-                                                 const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
-                                                 const std::vector<double>& mu, const std::vector<double>& rho_eff,
-                                                 double dt, double tol, int max_iter, int threads,
-                                                 const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,
-                                                 std::uint64_t numbering, const std::vector<Vec3>* guess) {
-  // Every vector is indexed by particle, but only fluid entries are touched (walls hold no unknowns), so
-  // the work is proportional to the fluid however many boundary particles there are.
+void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborList& nl,
+                                          const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
+                                          const std::vector<double>& rho_eff,
+                                          const std::vector<std::uint32_t>& fluid, int threads,
+                                          std::vector<double>& w) {
   const std::size_t n = P.size(), nf = fluid.size();
-  fluid_ = &fluid;
-  // Only the fluid's entries are written or read, except p_'s, whose wall entries apply() reads (as zero): no
-  // clearing of the rest (on the Kato flume most of the list and of the particles are walls).
-  coef_.resize(nl.index.size());
-  diag_.resize(n);
-  b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
-  p_.assign(n, Vec3{});
-  const double h = kernel.h(), eta2 = 0.01 * h * h;
-  const double support2 = 4.0 * h * h;
-
-  // Pair coefficients c_ij = dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) |r . grad W| / (r^2 + eta^2) and the
-  // diagonal m_i + sum_j c_ij; the right-hand side b = M v.
-  double scale2 = 0;
+  w.resize(nl.index.size());
   fluid_f_.resize(n);
   for (std::size_t i = 0; i < n; ++i) fluid_f_[i] = P.is_fluid(i) ? 1.0 : 0.0;
   // Branch-free and over flat arrays (component c of particle j at 3 j + c), so that the pair loop vectorises
-  // as the rate loops do (rates_fused.cpp).
+  // as the rate loops do (rates_fused.cpp, which computes the same weights in its half-step pass).
   const double* X = &P.x.data()->x; const double* WN = &P.wall_normal.data()->x;
   const double* wd = P.wall_depth.data(); const double* ms = P.mass.data(); const double* ff = fluid_f_.data();
-  const double* mus = mu.data(); const double* re = rho_eff.data();
+  const double* re = rho_eff.data();
   const std::uint32_t* idx = nl.index.data();
-  double* coef = coef_.data();
+  double* W = w.data();
   const Vec3 L = search.periods();
   const bool periodic = search.any_periodic();
+  const double h = kernel.h(), eta2 = 0.01 * h * h;
   const double inv_h = 1.0 / h, a_in = kernel.alpha() * inv_h * inv_h, a_out = kernel.alpha() * inv_h;
   constexpr double beta_max = 1.5;  // physics::no_slip_ratio
   const auto row = [&](auto periodic_tag, std::size_t i) {
     constexpr bool periodic_axes = decltype(periodic_tag)::value;
     const double xi = P.x[i].x, yi = P.x[i].y, zi = P.x[i].z;
-    const double ci = dt * ms[i] / re[i], mui = mus[i];
-    double d = 0;
-#pragma omp simd reduction(+ : d)
+    const double vol_i = ms[i] / re[i];
+#pragma omp simd
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
       const std::uint32_t j = idx[k], j3 = 3 * j;
       double dx = xi - X[j3], dy = yi - X[j3 + 1], dz = zi - X[j3 + 2];
@@ -265,23 +250,66 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       const double q = std::max(2.0 - R, 0.0);
       const double inner = a_in * (-2.0 + 1.5 * R), outer = -a_out * q * q / (2.0 * std::max(r, h));
       const double F = R < 1.0 ? inner : outer;
-      const double fj = ff[j];
-      const double mu_j = fj > 0 ? mus[j] : mui;
-      const double c_any = ci * ms[j] * (mui + mu_j) / re[j] * (-F * r2) / (r2 + eta2);
-      const double c = r2 < support2 ? c_any : 0.0;
-      coef[k] = c;
       const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
       const double ratio = wd[j] / std::max(d_i, 1e-300);
-      const double wall = c * (1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max));
-      d += fj > 0 ? c : wall;
+      const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
+      W[k] = morris_pair_weight(vol_i, ms[j] / re[j], F, r2, eta2, ff[j] > 0, wall_scale);
     }
-    return d;
   };
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (periodic) row(std::true_type{}, fluid[f]);
+    else row(std::false_type{}, fluid[f]);
+  }
+}
+
+ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const NeighborList& nl,
+                                                 const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
+                                                 const std::vector<double>& mu, const std::vector<double>& rho_eff,
+                                                 double dt, double tol, int max_iter, int threads,
+                                                 const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,
+                                                 std::uint64_t numbering, const std::vector<Vec3>* guess,
+                                                 const std::vector<double>* weights) {
+  // Every vector is indexed by particle, but only fluid entries are touched (walls hold no unknowns), so
+  // the work is proportional to the fluid however many boundary particles there are.
+  const std::size_t n = P.size(), nf = fluid.size();
+  fluid_ = &fluid;
+  // Only the fluid's entries are written or read, except p_'s, whose wall entries apply() reads (as zero): no
+  // clearing of the rest (on the Kato flume most of the list and of the particles are walls).
+  coef_.resize(nl.index.size());
+  diag_.resize(n);
+  b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
+  p_.resize(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) p_[i] = Vec3{};
+  if (!weights || weights->size() != nl.index.size()) {
+    pair_weights(P, nl, search, kernel, rho_eff, fluid, threads, w_);
+    weights = &w_;
+  }
+
+  // Pair coefficients c_ij = dt (mu_i + mu_j) w_ij = dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) |r . grad W| /
+  // (r^2 + eta^2), mu_j = mu_i for a wall partner (its w is negative and carries the no-slip factor), and the
+  // diagonal m_i + sum_j |c_ij|; the right-hand side b = M v. A wall entry's coefficient is never used off
+  // the diagonal (x_j = 0 there in apply()).
+  double scale2 = 0;
+  const double* W = weights->data();
+  const double* mus = mu.data();
+  const std::uint32_t* idx = nl.index.data();
+  double* coef = coef_.data();
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
-    const double d = periodic ? row(std::true_type{}, i) : row(std::false_type{}, i);
-    diag_[i] = ms[i] + d;
+    const double mui = mus[i];
+    double d = 0;
+#pragma omp simd reduction(+ : d)
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      const double w = W[k];
+      const double mu_j = w > 0 ? mus[idx[k]] : mui;
+      const double c = dt * (mui + mu_j) * std::abs(w);
+      coef[k] = c;
+      d += c;
+    }
+    diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
   }

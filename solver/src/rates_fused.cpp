@@ -19,6 +19,7 @@
 
 #include <omp.h>
 
+#include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/physics.hpp"
 #include "snowsph/simulation.hpp"
 
@@ -68,6 +69,12 @@ void Simulation::evaluate_fused(bool viscous) {
   const int dim = cfg_.dim;
   constexpr double beta_max = 1.5;  // physics::no_slip_ratio
   double mu_max = viscous && !bingham ? mu_newton : 0.0;
+  // The viscous (half-step) evaluation also leaves each fluid row's pair weights for the implicit solve
+  // (implicit_viscosity.hpp): it has every factor of them at hand, and the solve's own assembly at x^{n+1}
+  // cost as much as this whole pass (docs/performance.md). The list is the Verlet list here: cell_scan is
+  // refused with viscosity.
+  if (viscous) pair_w_.resize(nl_.index.size());
+  double* pair_w = pair_w_.data();
 
   // Branch-free kernel gradient F(r) = (dW/dr)/r (kernel.hpp): both pieces computed, one selected. Under GCC's
   // default -ftrapping-math a division inside a conditional arm stops the loop from vectorising.
@@ -112,7 +119,7 @@ void Simulation::evaluate_fused(bool viscous) {
     const double rhoi = rs[i], pr2i = pr2[i];
     // Pair k's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
-    struct PairTerms { double dx, dy, dz, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
+    struct PairTerms { double dx, dy, dz, r2, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
     const auto pair_terms = [&](std::uint32_t k) {
       PairTerms t;
       const std::uint32_t j = idx[k], j3 = 3 * j;
@@ -121,6 +128,7 @@ void Simulation::evaluate_fused(bool viscous) {
       t.dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
       const double r2 = t.dx * t.dx + t.dy * t.dy + t.dz * t.dz, r = std::sqrt(r2), R = r * inv_h;
       const double F = kernel_F(R, r);
+      t.r2 = r2; t.F = F;
       t.gx = F * t.dx; t.gy = F * t.dy; t.gz = F * t.dz;
       t.vx = vxi - V[j3]; t.vy = vyi - V[j3 + 1]; t.vz = vzi - V[j3 + 2];
       t.mj = ms[j]; t.rej = re[j]; t.fj = ff[j];
@@ -140,6 +148,7 @@ void Simulation::evaluate_fused(bool viscous) {
     double gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
     // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
     if (viscous) {
+      const double vol_i = ms[i] / re[i];
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
       for (std::uint32_t k = k0; k < k1; ++k) {
         const PairTerms t = pair_terms(k);
@@ -152,6 +161,7 @@ void Simulation::evaluate_fused(bool viscous) {
         const double wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
         const double ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
         const double vol = t.mj / t.rej;
+        pair_w[k] = morris_pair_weight(vol_i, vol, t.F, t.r2, eta2, t.fj > 0, wall_scale);
         gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
         gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
         gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
@@ -177,6 +187,7 @@ void Simulation::evaluate_fused(bool viscous) {
     }
   }
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
+  if (viscous) pair_w_build_ = list_builds_;
   mu_max_ = mu_max;
 }
 

@@ -322,8 +322,23 @@ bool Simulation::viscous_step(double dt) {
   const auto t0 = std::chrono::steady_clock::now();
   update_neighbors(false);
   PhaseClock timer{phase_.viscous};
-  for (const std::uint32_t i : active_) rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
-  v_explicit_ = P_.v;
+  // The operator's geometry from the half-step evaluation (x^{n+1/2}, rho^{n+1/2}) while its list stands;
+  // after a rebuild the solver computes it at x^{n+1}. Either is within O(dt) of the other, as the
+  // half-step mu_eq is; backward Euler is first order in dt anyway.
+  const std::vector<double>* weights =
+      pair_w_build_ == list_builds_ && pair_w_.size() == nl_.index.size() ? &pair_w_ : nullptr;
+  const std::size_t na = active_.size();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+  }
+  // The fluid's velocities only (walls do not move; on the flume most particles are walls).
+  const std::size_t nf = fluid_idx_.size();
+  v_explicit_.resize(P_.size());
+  v_picard_.resize(P_.size());
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t f = 0; f < nf; ++f) v_explicit_[fluid_idx_[f]] = P_.v[fluid_idx_[f]];
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
   ViscousSolveStats st;
@@ -339,8 +354,12 @@ bool Simulation::viscous_step(double dt) {
         const std::size_t i = fluid_idx_[f];
         mu_[i] = cfg_.material.bingham.viscosity(rheology::shear_rate(strain_rate(i, P_.v)), p_[i]);
       }
-      v_picard_ = P_.v;
-      P_.v = v_explicit_;
+#pragma omp parallel for num_threads(threads_) schedule(static)
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid_idx_[f];
+        v_picard_[i] = P_.v[i];
+        P_.v[i] = v_explicit_[i];
+      }
     }
     // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
     // while the numbering it is stored in is still the particles'.
@@ -348,7 +367,7 @@ bool Simulation::viscous_step(double dt) {
                             dv_numbering_ == numbering_;
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
-                               have_guess ? &dv_last_ : nullptr);
+                               have_guess ? &dv_last_ : nullptr, weights);
     if (st.converged && cfg_.material.solver_guess_last_step) {
       if (dv_last_.size() != P_.size() || dv_numbering_ != numbering_) dv_last_.assign(P_.size(), Vec3{});
       dv_numbering_ = numbering_;

@@ -217,3 +217,42 @@ TEST(ImplicitViscosity, InitialGuessSavesIterationsNotAccuracy) {
   EXPECT_EQ(sr.iterations, sp.iterations);
   EXPECT_LT(pb.max_diff(refused, plain), 1e-12 * dv);
 }
+
+// The pair weights (implicit_viscosity.hpp's morris_pair_weight): the Simulation hands in the ones its
+// half-step pass computed; handed in, pair_weights()' own give exactly the solve that computes them itself.
+// They are symmetric to the last bit between the two rows of a fluid pair (so is the matrix CG needs), and
+// negative exactly for wall partners within the support.
+TEST(ImplicitViscosity, PairWeightsAreSymmetricAndGiveTheSolveItself) {
+  Problem pb(cube());
+  ImplicitViscositySolver jac(Preconditioner::Jacobi);
+  std::vector<double> w;
+  jac.pair_weights(pb.P, pb.nl, pb.search, pb.kernel, pb.rho, pb.fluid, 2, w);
+  ASSERT_EQ(w.size(), pb.nl.index.size());
+  const double r2max = 4.0 * pb.kernel.h() * pb.kernel.h();
+  std::size_t fluid_pairs = 0, wall_pairs = 0, asymmetric = 0, wrong_sign = 0;
+  for (const auto i : pb.fluid)
+    for (std::uint32_t k = pb.nl.offset[i]; k < pb.nl.offset[i + 1]; ++k) {
+      const std::uint32_t j = pb.nl.index[k];
+      const double r2 = dot(pb.P.x[i] - pb.P.x[j], pb.P.x[i] - pb.P.x[j]);
+      if (r2 >= r2max) { wrong_sign += w[k] != 0.0; continue; }
+      if (!pb.P.is_fluid(j)) { ++wall_pairs; wrong_sign += !(w[k] < 0); continue; }
+      ++fluid_pairs;
+      wrong_sign += !(w[k] > 0);
+      const auto* row = pb.nl.index.data();
+      const auto at = std::find(row + pb.nl.offset[j], row + pb.nl.offset[j + 1], static_cast<std::uint32_t>(i));
+      ASSERT_NE(at, row + pb.nl.offset[j + 1]);
+      asymmetric += w[static_cast<std::size_t>(at - row)] != w[k];
+    }
+  EXPECT_GT(fluid_pairs, 10000u);
+  EXPECT_GT(wall_pairs, 1000u);
+  EXPECT_EQ(asymmetric, 0u);
+  EXPECT_EQ(wrong_sign, 0u);
+  std::vector<Vec3> own, given = pb.v;
+  const auto so = pb.solve(jac, 1e-6, own);
+  ImplicitViscositySolver other(Preconditioner::Jacobi);
+  const auto sg = other.solve(pb.P, pb.nl, pb.search, pb.kernel, pb.mu, pb.rho, 1e-4, 1e-6, 2000, 2, pb.fluid,
+                              given, 0, nullptr, &w);
+  ASSERT_TRUE(so.converged);
+  EXPECT_EQ(sg.iterations, so.iterations);
+  EXPECT_EQ(pb.max_diff(given, own), 0.0);
+}

@@ -22,6 +22,19 @@
 
 namespace snowsph {
 
+// The geometric part of the pair coefficient c_ij = dt (mu_i + mu_j) w_ij, in m:
+//   w_ij = V_i V_j |r_ij . grad_i W_ij| / (r_ij^2 + eta^2),  V = m / rho,  eta^2 = 0.01 h^2,
+// from F = (dW/dr)/r <= 0 (kernel.hpp) and r^2. For a wall partner it is returned negated (the sign marks the
+// wall, whose viscosity is taken as mu_i) and scaled by wall_scale = 1 + d_b/d_i (the no-slip velocity's share
+// of the diagonal, physics::no_slip_ratio). Symmetric to the last bit for fluid pairs (V_i V_j commutes). A
+// plain function of the pair, so that the rate pass (rates_fused.cpp) and the solver's own assembly share it
+// inside their vector loops.
+inline double morris_pair_weight(double vol_i, double vol_j, double F, double r2, double eta2, bool fluid_j,
+                                 double wall_scale) {
+  const double w = (vol_i * vol_j) * (-F * r2) / (r2 + eta2);
+  return fluid_j ? w : -wall_scale * w;
+}
+
 struct ViscousSolveStats {
   int iterations = 0;
   double residual = 0;   // final max over components of |r_c| / |r0_c|, r0 the starting residual (see solve)
@@ -63,11 +76,20 @@ class ImplicitViscositySolver {
   // guess (optional, per particle): the expected change of the fluid velocities, e.g. the last step's; CG then
   // starts from v + guess, unless that start's residual is larger than v's. The target stays tol times v's
   // residual, so a guess saves iterations without loosening the solve.
+  // weights (optional, along nl): morris_pair_weight() of each entry of the fluid rows, as the caller computed
+  // them (the Simulation: in the step's half-step rate pass, at x^{n+1/2}); without them they are computed
+  // here by pair_weights() from P.x and rho_eff. Either way rho_eff is not read otherwise.
   ViscousSolveStats solve(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                           const CubicSplineKernel& kernel, const std::vector<double>& mu,
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
                           const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,  // fluid: their indices
-                          std::uint64_t numbering = 0, const std::vector<Vec3>* guess = nullptr);
+                          std::uint64_t numbering = 0, const std::vector<Vec3>* guess = nullptr,
+                          const std::vector<double>* weights = nullptr);
+  // morris_pair_weight() for every entry of the fluid rows of nl at positions P.x, into w (sized to the list;
+  // the walls' rows are not written).
+  void pair_weights(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
+                           const CubicSplineKernel& kernel, const std::vector<double>& rho_eff,
+                           const std::vector<std::uint32_t>& fluid, int threads, std::vector<double>& w);
 
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
@@ -80,6 +102,7 @@ class ImplicitViscositySolver {
   int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
   std::vector<double> coef_, diag_;
+  std::vector<double> w_;        // the pair weights when the caller gives none
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, p_, q_;
   // r_ = b_ - A x over the fluid; returns the largest component's squared norm.

@@ -160,6 +160,10 @@ class Simulation {
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
   std::vector<Vec3> v_explicit_, v_picard_;
+  // The implicit solve's pair weights along nl_ (implicit_viscosity.hpp), left by the half-step evaluation,
+  // and the list build they belong to (a rebuild before the solve voids them: it computes its own).
+  std::vector<double> pair_w_;
+  std::int64_t pair_w_build_ = -1;
   std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
   std::uint64_t dv_numbering_ = 0;     // the numbering dv_last_ is in
   ImplicitViscositySolver viscous_solver_;
