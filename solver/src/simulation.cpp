@@ -320,13 +320,16 @@ void Simulation::restore_step_start() {
 // body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
 bool Simulation::viscous_step(double dt) {
   const auto t0 = std::chrono::steady_clock::now();
-  update_neighbors(false);
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
+  // The operator's geometry comes from the half-step evaluation (x^{n+1/2}, rho^{n+1/2}, as mu_eq does: within
+  // O(dt) of x^{n+1}, and backward Euler is first order in dt anyway), so the solve needs no list valid at
+  // x^{n+1}; the next step's start checks it. Picard passes evaluate the strain rate at x^{n+1} and do need
+  // one; after a rebuild the solver computes the weights there itself.
+  const auto fresh = [&] { return pair_w_build_ == list_builds_ && pair_w_.size() == nl_.index.size(); };
+  if (outer > 1 || !fresh()) update_neighbors(false);
   PhaseClock timer{phase_.viscous};
-  // The operator's geometry from the half-step evaluation (x^{n+1/2}, rho^{n+1/2}) while its list stands;
-  // after a rebuild the solver computes it at x^{n+1}. Either is within O(dt) of the other, as the
-  // half-step mu_eq is; backward Euler is first order in dt anyway.
-  const std::vector<double>* weights =
-      pair_w_build_ == list_builds_ && pair_w_.size() == nl_.index.size() ? &pair_w_ : nullptr;
+  const std::vector<double>* weights = fresh() ? &pair_w_ : nullptr;
   const std::size_t na = active_.size();
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t a = 0; a < na; ++a) {
@@ -339,8 +342,6 @@ bool Simulation::viscous_step(double dt) {
   v_picard_.resize(P_.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < nf; ++f) v_explicit_[fluid_idx_[f]] = P_.v[fluid_idx_[f]];
-  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
-  const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
   ViscousSolveStats st;
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;
