@@ -88,8 +88,8 @@ class ImplicitViscositySolver {
   // morris_pair_weight() for every entry of the fluid rows of nl at positions P.x, into w (sized to the list;
   // the walls' rows are not written).
   void pair_weights(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
-                           const CubicSplineKernel& kernel, const std::vector<double>& rho_eff,
-                           const std::vector<std::uint32_t>& fluid, int threads, std::vector<double>& w);
+                    const CubicSplineKernel& kernel, const std::vector<double>& rho_eff,
+                    const std::vector<std::uint32_t>& fluid, int threads, std::vector<double>& w);
 
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)

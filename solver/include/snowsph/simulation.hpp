@@ -161,7 +161,7 @@ class Simulation {
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
   std::vector<Vec3> v_explicit_, v_picard_;
   // The implicit solve's pair weights along nl_ (implicit_viscosity.hpp), left by the half-step evaluation,
-  // and the list build they belong to (a rebuild before the solve voids them: it computes its own).
+  // and the list build they belong to (a rebuild since voids them; the solver then computes its own).
   std::vector<double> pair_w_;
   std::int64_t pair_w_build_ = -1;
   std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
