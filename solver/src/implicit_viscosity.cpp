@@ -12,6 +12,8 @@
 #include <cmath>
 #include <type_traits>
 
+#include <omp.h>
+
 #include "snowsph/physics.hpp"
 
 namespace snowsph {
@@ -21,6 +23,7 @@ namespace {
 // 2, for counts of a few) marks the factor stale: the next solve refactors.
 constexpr double kIterationRise = 2.0;
 constexpr std::size_t kMinBlock = 64;  // fewest unknowns per incomplete-Cholesky block
+constexpr int kChunk = 256;           // fluid rows per share of the solve's loops (see the team functions)
 }  // namespace
 
 // Incomplete Cholesky factor of each block, stored as compressed columns of L without the diagonal (kept
@@ -117,13 +120,20 @@ void ImplicitViscositySolver::factorize(const Particles& P, const NeighborList& 
   F.stale = false;
 }
 
+// The solve's team functions below are called by every thread of solve()'s one parallel region (the region's
+// fork and join cost more than the work of a small product, and a solve makes a few dozen of them). Their
+// loops share the fluid by `omp for schedule(static, kChunk)`: the same rows go to the same thread in every
+// loop (OpenMP 5.1, 2.11.4: equal bounds, schedule and chunk), so a row written in one loop is read by its own
+// thread in the next without a barrier. Barriers stand only where a thread reads other threads' rows (a
+// product gathers x_j) or their partial sums.
+
 // z = W L^-T L^-1 W r on each block; forward substitution by columns, then backward by columns of L (rows of
-// L^T). Serial within a block; the blocks run side by side.
-void ImplicitViscositySolver::ic_apply(int threads) {
+// L^T). Serial within a block; the blocks run side by side. Reads every thread's r_: call after a barrier.
+void ImplicitViscositySolver::ic_apply_team() {
   Factor& F = *ic_;
   const std::vector<std::uint32_t>& fluid = *fluid_;
   const int nb = static_cast<int>(F.blocks.size());
-#pragma omp parallel for num_threads(std::min(threads, nb)) schedule(static, 1)
+#pragma omp for schedule(static, 1)
   for (int b = 0; b < nb; ++b) {
     const Factor::Block& B = F.blocks[b];
     Vec3* y = F.y.data() + B.begin;
@@ -143,72 +153,64 @@ void ImplicitViscositySolver::ic_apply(int threads) {
   }
 }
 
-double ImplicitViscositySolver::residual(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x,
-                                         int threads) {
-  apply(P, nl, x, q_, threads);
-  const std::size_t nf = fluid_->size();
-  double rr[3] = {0, 0, 0};
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rr[:3])
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::size_t i = (*fluid_)[f];
-    r_[i] = b_[i] - q_[i];
-    for (int c = 0; c < 3; ++c) rr[c] += r_[i][c] * r_[i][c];
-  }
-  return std::max({rr[0], rr[1], rr[2]});
-}
-
-// out = (M + dt L) x over fluid particles: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls'
-// entries of x are zero (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no
-// test of j's kind and vectorises (gathers of x_j).
-void ImplicitViscositySolver::apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x,
-                                    std::vector<Vec3>& out, int threads) const {
-  (void)P;
-  const std::size_t nf = fluid_->size();
+// Row i of (M + dt L) x: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls' entries of x are zero
+// (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no test of j's kind and
+// vectorises (gathers of x_j).
+[[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl, const std::vector<Vec3>& x, std::size_t i) const {
   const double* X = &x.data()->x;
   const double* c = coef_.data();
   const std::uint32_t* idx = nl.index.data();
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::size_t i = (*fluid_)[f];
-    double sx = 0, sy = 0, sz = 0;
+  double sx = 0, sy = 0, sz = 0;
 #pragma omp simd reduction(+ : sx, sy, sz)
-    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const std::uint32_t j3 = 3 * idx[k];
-      sx += c[k] * X[j3]; sy += c[k] * X[j3 + 1]; sz += c[k] * X[j3 + 2];
-    }
-    out[i] = diag_[i] * x[i] - Vec3{sx, sy, sz};
+  for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+    const std::uint32_t j3 = 3 * idx[k];
+    sx += c[k] * X[j3]; sy += c[k] * X[j3 + 1]; sz += c[k] * X[j3 + 2];
   }
+  return diag_[i] * x[i] - Vec3{sx, sy, sz};
 }
 
-void ImplicitViscositySolver::precondition(const Particles& P, const NeighborList& nl, int threads) {
-  const std::size_t n = P.size(), nf = fluid_->size();
-  if (pc_ == Preconditioner::IncompleteCholesky && ic_ && ic_->ok) { ic_apply(threads); return; }
-  if (pc_ != Preconditioner::SymmetricGaussSeidel) {  // jacobi, and incomplete_cholesky if it broke down
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = (*fluid_)[f];
-      z_[i] = r_[i] * (1.0 / diag_[i]);
-    }
-    return;
+// r = b - (M + dt L) x on this thread's rows; rr[c] = this thread's part of |r_c|^2. Reads every thread's x:
+// call after a barrier.
+void ImplicitViscositySolver::residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr) {
+  const std::vector<std::uint32_t>& fluid = *fluid_;
+  const std::size_t nf = fluid.size();
+  double s[3] = {0, 0, 0};  // (locals, not rr: rr may alias the vectors, which would keep the sums in memory)
+#pragma omp for schedule(static, kChunk) nowait
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = fluid[f];
+    const Vec3 r = b_[i] - product_row(nl, x, i);
+    r_[i] = r;
+    for (int c = 0; c < 3; ++c) s[c] += r[c] * r[c];
   }
-  // Forward sweep (D + L) y = r, then backward (D + U) z = D y; off-diagonal entries are -c_ij.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!P.is_fluid(i)) { z_[i] = Vec3{}; continue; }
-    Vec3 s = r_[i];
-    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const std::uint32_t j = nl.index[k];
-      if (j < i && P.is_fluid(j)) s += coef_[k] * z_[j];
+  for (int c = 0; c < 3; ++c) rr[c] = s[c];
+}
+
+// z_ = M^-1 r_ for the preconditioners that read other rows (incomplete Cholesky, symmetric Gauss-Seidel);
+// Jacobi is done row by row inside the CG loops. Reads every thread's r_: call after a barrier. Ends in one.
+void ImplicitViscositySolver::precondition_team(const Particles& P, const NeighborList& nl) {
+  if (pc_ == Preconditioner::IncompleteCholesky) { ic_apply_team(); return; }
+#pragma omp single
+  {
+    // Forward sweep (D + L) y = r, then backward (D + U) z = D y; off-diagonal entries are -c_ij.
+    const std::size_t n = P.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!P.is_fluid(i)) { z_[i] = Vec3{}; continue; }
+      Vec3 s = r_[i];
+      for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+        const std::uint32_t j = nl.index[k];
+        if (j < i && P.is_fluid(j)) s += coef_[k] * z_[j];
+      }
+      z_[i] = s * (1.0 / diag_[i]);
     }
-    z_[i] = s * (1.0 / diag_[i]);
-  }
-  for (std::size_t i = n; i-- > 0;) {
-    if (!P.is_fluid(i)) continue;
-    Vec3 s{};
-    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const std::uint32_t j = nl.index[k];
-      if (j > i && P.is_fluid(j)) s += coef_[k] * z_[j];
+    for (std::size_t i = n; i-- > 0;) {
+      if (!P.is_fluid(i)) continue;
+      Vec3 s{};
+      for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+        const std::uint32_t j = nl.index[k];
+        if (j > i && P.is_fluid(j)) s += coef_[k] * z_[j];
+      }
+      z_[i] += s * (1.0 / diag_[i]);
     }
-    z_[i] += s * (1.0 / diag_[i]);
   }
 }
 
@@ -280,8 +282,6 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   diag_.resize(n);
   b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
   p_.resize(n);
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) p_[i] = Vec3{};
   if (!weights || weights->size() != nl.index.size()) {
     pair_weights(P, nl, search, kernel, rho_eff, fluid, threads, w_);
     weights = &w_;
@@ -290,13 +290,17 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // Pair coefficients c_ij = dt (mu_i + mu_j) w_ij = dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) |r . grad W| /
   // (r^2 + eta^2), mu_j = mu_i for a wall partner (its w is negative and carries the no-slip factor), and the
   // diagonal m_i + sum_j |c_ij|; the right-hand side b = M v. A wall entry's coefficient is never used off
-  // the diagonal (x_j = 0 there in apply()).
+  // the diagonal (x_j = 0 there in product_row()).
   double scale2 = 0;
   const double* W = weights->data();
   const double* mus = mu.data();
   const std::uint32_t* idx = nl.index.data();
   double* coef = coef_.data();
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) reduction(+ : scale2)
+#pragma omp parallel num_threads(threads)
+  {
+#pragma omp for schedule(static) nowait
+  for (std::size_t i = 0; i < n; ++i) p_[i] = Vec3{};
+#pragma omp for schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
     const double mui = mus[i];
@@ -312,6 +316,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
+  }
   }
   ViscousSolveStats st;
   const double scale = std::sqrt(scale2);
@@ -340,69 +345,146 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // relative accuracy tol however small it is next to the momentum M v (a tolerance relative to M v let
   // fast-sliding snow skip its basal friction: the impulse per step was below it). The floor at 1e-14 |M v|
   // stops a solve whose impulse is at rounding level.
-  const double r0 = std::sqrt(residual(P, nl, v, threads));
-  const double target = std::max(tol * r0, 1e-14 * scale);
-  if (guess) {
-    // Start from v + guess when that is closer (one more product; the impulse changes little from step to step).
-    // z_ keeps v meanwhile (precondition() overwrites it below), so a refused guess restores v exactly.
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = fluid[f];
-      z_[i] = v[i];
-      v[i] += (*guess)[i];
-    }
-    if (std::sqrt(residual(P, nl, v, threads)) > r0) {
-#pragma omp parallel for num_threads(threads) schedule(static)
-      for (std::size_t f = 0; f < nf; ++f) v[fluid[f]] = z_[fluid[f]];
-      residual(P, nl, v, threads);
-    } else {
-      st.guessed = true;
-    }
-  }
-  precondition(P, nl, threads);
-  double rz[3] = {0, 0, 0}, rr[3] = {0, 0, 0};
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz[:3], rr[:3])
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::size_t i = fluid[f];
-    p_[i] = z_[i];
-    for (int c = 0; c < 3; ++c) { rz[c] += r_[i][c] * z_[i][c]; rr[c] += r_[i][c] * r_[i][c]; }
-  }
-  auto worst = [&](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
-  while (worst(rr) > target && st.iterations < max_iter) {
-    apply(P, nl, p_, q_, threads);
-    double pq[3] = {0, 0, 0};
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : pq[:3])
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int c = 0; c < 3; ++c) pq[c] += p_[fluid[f]][c] * q_[fluid[f]][c];
-    double alpha[3];
-    for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = fluid[f];
-      for (int c = 0; c < 3; ++c) {
-        v[i][c] += alpha[c] * p_[i][c];
-        r_[i][c] -= alpha[c] * q_[i][c];
+  //
+  // One parallel region for the whole solve: three barriers per iteration (after the product, after the
+  // update, after the new direction) instead of a fork and join per loop. The dot products are per-thread
+  // partial sums in slots of part_, added up by every thread in thread order after a barrier, so every thread
+  // takes the same decisions and the sums do not depend on timing. Each sum has its own slots, so a thread that
+  // runs ahead never overwrites a partial another thread has still to read.
+  enum Slot { kR0 = 0, kGuess = 3, kRz = 6, kRr = 9, kPq = 12 };
+  const bool jacobi = !(pc_ == Preconditioner::IncompleteCholesky && ic_ && ic_->ok) &&
+                      pc_ != Preconditioner::SymmetricGaussSeidel;  // (an IC that broke down leaves Jacobi)
+  part_.resize(static_cast<std::size_t>(std::max(threads, 1)));
+  double r0 = 0, rr_end = 0;
+  bool guessed = false;
+  int iterations = 0;
+#pragma omp parallel num_threads(threads)
+  {
+    double* my = part_[static_cast<std::size_t>(omp_get_thread_num())].s;
+    const int nt = omp_get_num_threads();
+    const auto sum = [&](int slot, double out[3]) {
+      out[0] = out[1] = out[2] = 0;
+      for (int u = 0; u < nt; ++u)
+        for (int c = 0; c < 3; ++c) out[c] += part_[static_cast<std::size_t>(u)].s[slot + c];
+    };
+    const auto worst = [](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
+    double rr[3], rz[3], pq[3];
+    residual_team(nl, v, my + kR0);
+#pragma omp barrier
+    sum(kR0, rr);
+    const double r0_all = worst(rr);
+    const double target = std::max(tol * r0_all, 1e-14 * scale);
+    if (guess) {
+      // Start from v + guess when that is closer (one more product; the impulse changes little from step to
+      // step). z_ keeps v meanwhile (the preconditioner overwrites it below), so a refused guess restores v
+      // exactly.
+#pragma omp for schedule(static, kChunk)
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid[f];
+        z_[i] = v[i];
+        v[i] += (*guess)[i];
+      }
+      residual_team(nl, v, my + kGuess);
+#pragma omp barrier
+      double rg[3];
+      sum(kGuess, rg);
+      if (worst(rg) > r0_all) {
+#pragma omp for schedule(static, kChunk)
+        for (std::size_t f = 0; f < nf; ++f) v[fluid[f]] = z_[fluid[f]];
+        residual_team(nl, v, my + kR0);  // r_ at v again; the sums are those already taken
+      } else {
+#pragma omp master
+        guessed = true;
       }
     }
-    precondition(P, nl, threads);
-    double rz_new[3] = {0, 0, 0}, rr_new[3] = {0, 0, 0};
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : rz_new[:3], rr_new[:3])
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = fluid[f];
-      for (int c = 0; c < 3; ++c) { rz_new[c] += r_[i][c] * z_[i][c]; rr_new[c] += r_[i][c] * r_[i][c]; }
+    // z = P^-1 r, p = z, and the sums r.z, r.r.
+    if (!jacobi) {
+#pragma omp barrier
+      precondition_team(P, nl);
     }
-    double beta[3];
-    for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = fluid[f];
-      for (int c = 0; c < 3; ++c) p_[i][c] = z_[i][c] + beta[c] * p_[i][c];
+    {
+      double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
+#pragma omp for schedule(static, kChunk) nowait
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid[f];
+        const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
+        z_[i] = z;
+        p_[i] = z;
+        for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+      }
+      for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
     }
-    for (int c = 0; c < 3; ++c) { rz[c] = rz_new[c]; rr[c] = rr_new[c]; }
-    ++st.iterations;
+#pragma omp barrier
+    sum(kRz, rz);
+    sum(kRr, rr);
+    int it = 0;
+    while (worst(rr) > target && it < max_iter) {
+      // q = A p, and p.q.
+      {
+        double s[3] = {0, 0, 0};
+#pragma omp for schedule(static, kChunk) nowait
+        for (std::size_t f = 0; f < nf; ++f) {
+          const std::size_t i = fluid[f];
+          const Vec3 q = product_row(nl, p_, i), p = p_[i];
+          q_[i] = q;
+          for (int c = 0; c < 3; ++c) s[c] += p[c] * q[c];
+        }
+        for (int c = 0; c < 3; ++c) my[kPq + c] = s[c];
+      }
+#pragma omp barrier
+      sum(kPq, pq);
+      double alpha[3];
+      for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
+      // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
+#pragma omp for schedule(static, kChunk) nowait
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid[f];
+        for (int c = 0; c < 3; ++c) {
+          v[i][c] += alpha[c] * p_[i][c];
+          r_[i][c] -= alpha[c] * q_[i][c];
+        }
+      }
+      if (!jacobi) {
+#pragma omp barrier
+        precondition_team(P, nl);
+      }
+      {
+        double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
+#pragma omp for schedule(static, kChunk) nowait
+        for (std::size_t f = 0; f < nf; ++f) {
+          const std::size_t i = fluid[f];
+          const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
+          z_[i] = z;
+          for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+        }
+        for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
+      }
+#pragma omp barrier
+      double rz_new[3];
+      sum(kRz, rz_new);
+      sum(kRr, rr);
+      double beta[3];
+      for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
+      for (int c = 0; c < 3; ++c) rz[c] = rz_new[c];
+      // p = z + beta p; the barrier at the loop's end: the next product gathers every thread's p.
+#pragma omp for schedule(static, kChunk)
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid[f];
+        for (int c = 0; c < 3; ++c) p_[i][c] = z_[i][c] + beta[c] * p_[i][c];
+      }
+      ++it;
+    }
+#pragma omp master
+    {
+      r0 = r0_all;
+      rr_end = worst(rr);
+      iterations = it;
+    }
   }
-  st.residual = r0 > 0 ? worst(rr) / r0 : 0.0;
-  st.converged = worst(rr) <= target && std::isfinite(st.residual);
+  st.iterations = iterations;
+  st.guessed = guessed;
+  st.residual = r0 > 0 ? rr_end / r0 : 0.0;
+  st.converged = rr_end <= std::max(tol * r0, 1e-14 * scale) && std::isfinite(st.residual);
   if (pc_ == Preconditioner::IncompleteCholesky && ic_->ok) {
     Factor& F = *ic_;
     if (F.solves++ == 0) F.first_iterations = st.iterations;

@@ -93,11 +93,12 @@ class ImplicitViscositySolver {
 
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
-  void apply(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, std::vector<Vec3>& out,
-             int threads) const;
-  void precondition(const Particles& P, const NeighborList& nl, int threads);  // z_ = M^-1 r_
+  // Called by every thread of solve()'s parallel region (implicit_viscosity.cpp says how they share the work).
+  Vec3 product_row(const NeighborList& nl, const std::vector<Vec3>& x, std::size_t i) const;  // row i of A x
+  void residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr);  // r_ = b_ - A x
+  void precondition_team(const Particles& P, const NeighborList& nl);  // z_ = M^-1 r_, IC or SGS
+  void ic_apply_team();  // z_ = W L^-T L^-1 W r_, block by block
   void factorize(const Particles& P, const NeighborList& nl, std::uint64_t numbering);
-  void ic_apply(int threads);  // z_ = W L^-T L^-1 W r_, block by block
   Preconditioner pc_;
   int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
@@ -105,8 +106,8 @@ class ImplicitViscositySolver {
   std::vector<double> w_;        // the pair weights when the caller gives none
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, p_, q_;
-  // r_ = b_ - A x over the fluid; returns the largest component's squared norm.
-  double residual(const Particles& P, const NeighborList& nl, const std::vector<Vec3>& x, int threads);
+  struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
+  std::vector<Partials> part_;
   std::unique_ptr<Factor> ic_;
 };
 
