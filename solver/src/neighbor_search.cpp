@@ -41,19 +41,23 @@ std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
   return c;
 }
 
-void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include) {
+void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include,
+                                int threads) {
   const std::size_t n = points.size();
   constexpr std::uint32_t kOut = 0xFFFFFFFFu;  // not binned
   point_cell_.resize(n);
-  std::fill(cell_start_.begin(), cell_start_.end(), 0u);
-  std::size_t binned = 0;
+  // Each point's cell, in parallel (on the Kato flume most points are walls: a build bins ~10^5 of them);
+  // the counting sort after it is serial, one increment and one store per point.
+#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (include && !(*include)[i]) { point_cell_[i] = kOut; continue; }
     const auto c = cell_of(points[i]);
     point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
-    ++cell_start_[point_cell_[i] + 1];
-    ++binned;
   }
+  std::fill(cell_start_.begin(), cell_start_.end(), 0u);
+  std::size_t binned = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (point_cell_[i] != kOut) { ++cell_start_[point_cell_[i] + 1]; ++binned; }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
   // Counting sort: stable, so points within a cell keep their relative order (deterministic neighbour order).
   sorted_.resize(binned);
@@ -113,13 +117,15 @@ std::size_t NeighborhoodSearch::max_cell_count() const {
 }
 
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
-                                        std::vector<std::uint8_t>& mark) const {
+                                        std::vector<std::uint8_t>& mark, int threads) const {
   const std::size_t n = points.size();
   cell_flag_.assign(cell_start_.size() - 1, 0);
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
+  // (Serial: sources are the fluid, a minority of the points, and the flags would race.)
   for (std::size_t i = 0; i < n; ++i)
     if (source[i]) for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) { cell_flag_[cell] = 1; });
   mark.resize(n);
+#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = cell_of(points[i]);
     mark[i] = source[i] || cell_flag_[linear(c[0], c[1], c[2])];

@@ -74,9 +74,10 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     // due, rebuild at a quarter of the skin instead: the rebuild comes a little early, at a step start.
     const bool reorder_due = allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval;
     const double lim2 = (reorder_due ? 0.0625 : 0.25) * skin_ * skin_;
+    const std::size_t nf = fluid_idx_.size();
 #pragma omp parallel for num_threads(threads_) reduction(max : dmax2)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!P_.is_fluid(i)) continue;
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid_idx_[f];
       const Vec3 d = search_.displacement(P_.x[i], x_built_[i]);
       dmax2 = std::max(dmax2, dot(d, d));
     }
@@ -95,16 +96,16 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     // newly reached one starts the step from its current state, as it would have with nothing skipped.
     const bool mid_step = !allow_reorder && !renumbered && bin_mask_.size() == nb;
     if (mid_step) previous_mask_.swap(bin_mask_);  // kept, no allocation: the buffers trade places
-    search_.mark_reachable(P_.x, fluid_mask_, bin_mask_);
+    search_.mark_reachable(P_.x, fluid_mask_, bin_mask_, threads_);
     if (mid_step)
       for (std::size_t i = 0; i < nb; ++i) {
         if (previous_mask_[i]) { bin_mask_[i] = 1; continue; }
         if (bin_mask_[i] && rho0_.size() == nb) rho0_[i] = P_.rho[i];
       }
-    search_.update(P_.x, &bin_mask_);
+    search_.update(P_.x, &bin_mask_, threads_);
   } else {
     bin_mask_.assign(nb, 1);
-    search_.update(P_.x);
+    search_.update(P_.x, nullptr, threads_);
   }
   if (cfg_.neighbors == NeighborStorage::CellScan) {
     scan_.rebin(search_, fluid_mask_);
@@ -116,12 +117,16 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
   active_.clear();
   for (std::size_t i = 0; i < nb; ++i)
     if (bin_mask_[i]) active_.push_back(static_cast<std::uint32_t>(i));
-  x_built_ = P_.x;
+  // The positions the list was built at: the fluid's only (walls do not move, and only the fluid is checked).
+  x_built_.resize(nb);
+  const std::size_t nf = fluid_idx_.size();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t f = 0; f < nf; ++f) x_built_[fluid_idx_[f]] = P_.x[fluid_idx_[f]];
   ++list_builds_;
 }
 
 void Simulation::reorder_by_cell() {
-  search_.update(P_.x);
+  search_.update(P_.x, nullptr, threads_);
   auto order = search_.cell_order();  // copy: update() below would overwrite it
   if (cfg_.loss.enabled) {
     // Fluid that fell off the flume leaves the simulation here (its mass is kept in the balance).
@@ -331,17 +336,20 @@ bool Simulation::viscous_step(double dt) {
   PhaseClock timer{phase_.viscous};
   const std::vector<double>* weights = fresh() ? &pair_w_ : nullptr;
   const std::size_t na = active_.size();
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
-  }
   // The fluid's velocities only (walls do not move; on the flume most particles are walls).
   const std::size_t nf = fluid_idx_.size();
   v_explicit_.resize(P_.size());
   v_picard_.resize(P_.size());
-#pragma omp parallel for num_threads(threads_) schedule(static)
+#pragma omp parallel num_threads(threads_)
+  {
+#pragma omp for schedule(static) nowait
+  for (std::size_t a = 0; a < na; ++a) {
+    const std::size_t i = active_[a];
+    rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+  }
+#pragma omp for schedule(static) nowait
   for (std::size_t f = 0; f < nf; ++f) v_explicit_[fluid_idx_[f]] = P_.v[fluid_idx_[f]];
+  }
   ViscousSolveStats st;
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;
@@ -372,10 +380,13 @@ bool Simulation::viscous_step(double dt) {
     if (st.converged && cfg_.material.solver_guess_last_step) {
       if (dv_last_.size() != P_.size() || dv_numbering_ != numbering_) dv_last_.assign(P_.size(), Vec3{});
       dv_numbering_ = numbering_;
+      // (The last pass's change is stored with the position update below, in one loop.)
+      if (pass + 1 < outer) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
-      for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
-        const std::size_t i = fluid_idx_[f];
-        dv_last_[i] = P_.v[i] - v_explicit_[i];
+        for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+          const std::size_t i = fluid_idx_[f];
+          dv_last_[i] = P_.v[i] - v_explicit_[i];
+        }
       }
     }
     ++passes;
@@ -411,10 +422,13 @@ bool Simulation::viscous_step(double dt) {
                            std::to_string(cfg_.material.solver_max_iterations) + " iterations"};
     return false;
   }
+  const bool store_guess = cfg_.material.solver_guess_last_step;  // (the solve converged: checked above)
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
     const std::size_t i = fluid_idx_[f];
-    P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * (P_.v[i] - v_explicit_[i]));
+    const Vec3 dv = P_.v[i] - v_explicit_[i];
+    if (store_guess) dv_last_[i] = dv;
+    P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
   }
   return true;
 }

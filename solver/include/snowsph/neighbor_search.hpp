@@ -35,11 +35,11 @@ class NeighborhoodSearch {
   // Bins the points; must be called whenever they moved before find_neighbors()/cell_order(). With
   // `include`, only points with include[i] != 0 are binned: the others are invisible to find_neighbors() (and
   // get empty lists if passive) and absent from cell_order().
-  void update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include = nullptr);
+  void update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include = nullptr, int threads = 1);
   // mark[i] = 1 when point i is a source or some source point lies in the 3^dim cells around i's cell, i.e.
   // when a source might be within the radius of i; 0 otherwise (no source can reach i).
   void mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
-                      std::vector<std::uint8_t>& mark) const;
+                      std::vector<std::uint8_t>& mark, int threads = 1) const;
   // Permutation p such that points[p[0]], points[p[1]], ... are in cell order (valid after update()).
   const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
   // For a scan without a stored list (cell_scan.hpp): the slots k of cell_order() that hold the candidates
