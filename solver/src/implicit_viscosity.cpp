@@ -23,7 +23,6 @@ namespace {
 // 2, for counts of a few) marks the factor stale: the next solve refactors.
 constexpr double kIterationRise = 2.0;
 constexpr std::size_t kMinBlock = 64;  // fewest unknowns per incomplete-Cholesky block
-constexpr int kChunk = 256;           // fluid rows per share of the solve's loops (see the team functions)
 }  // namespace
 
 // Incomplete Cholesky factor of each block, stored as compressed columns of L without the diagonal (kept
@@ -122,9 +121,10 @@ void ImplicitViscositySolver::factorize(const Particles& P, const NeighborList& 
 
 // The solve's team functions below are called by every thread of solve()'s one parallel region (the region's
 // fork and join cost more than the work of a small product, and a solve makes a few dozen of them). Their
-// loops share the fluid by `omp for schedule(static, kChunk)`: the same rows go to the same thread in every
-// loop (OpenMP 5.1, 2.11.4: equal bounds, schedule and chunk), so a row written in one loop is read by its own
-// thread in the next without a barrier. Barriers stand only where a thread reads other threads' rows (a
+// loops share the fluid by `omp for schedule(static)`, one contiguous block of rows per thread (faster at
+// the paper resolution than interleaved chunks of 256 rows: measured), and the same rows go to the same
+// thread in every loop (OpenMP 5.1, 2.11.4: equal bounds and schedule), so a row written in one loop is read
+// by its own thread in the next without a barrier. Barriers stand only where a thread reads other threads' rows (a
 // product gathers x_j) or their partial sums.
 
 // z = W L^-T L^-1 W r on each block; forward substitution by columns, then backward by columns of L (rows of
@@ -175,7 +175,7 @@ void ImplicitViscositySolver::residual_team(const NeighborList& nl, const std::v
   const std::vector<std::uint32_t>& fluid = *fluid_;
   const std::size_t nf = fluid.size();
   double s[3] = {0, 0, 0};  // (locals, not rr: rr may alias the vectors, which would keep the sums in memory)
-#pragma omp for schedule(static, kChunk) nowait
+#pragma omp for schedule(static) nowait
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
     const Vec3 r = b_[i] - product_row(nl, x, i);
@@ -378,7 +378,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       // Start from v + guess when that is closer (one more product; the impulse changes little from step to
       // step). z_ keeps v meanwhile (the preconditioner overwrites it below), so a refused guess restores v
       // exactly.
-#pragma omp for schedule(static, kChunk)
+#pragma omp for schedule(static)
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
         z_[i] = v[i];
@@ -389,7 +389,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double rg[3];
       sum(kGuess, rg);
       if (worst(rg) > r0_all) {
-#pragma omp for schedule(static, kChunk)
+#pragma omp for schedule(static)
         for (std::size_t f = 0; f < nf; ++f) v[fluid[f]] = z_[fluid[f]];
         residual_team(nl, v, my + kR0);  // r_ at v again; the sums are those already taken
       } else {
@@ -404,7 +404,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     }
     {
       double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
-#pragma omp for schedule(static, kChunk) nowait
+#pragma omp for schedule(static) nowait
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
         const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
@@ -422,7 +422,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       // q = A p, and p.q.
       {
         double s[3] = {0, 0, 0};
-#pragma omp for schedule(static, kChunk) nowait
+#pragma omp for schedule(static) nowait
         for (std::size_t f = 0; f < nf; ++f) {
           const std::size_t i = fluid[f];
           const Vec3 q = product_row(nl, p_, i), p = p_[i];
@@ -436,7 +436,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double alpha[3];
       for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
       // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
-#pragma omp for schedule(static, kChunk) nowait
+#pragma omp for schedule(static) nowait
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
         for (int c = 0; c < 3; ++c) {
@@ -450,7 +450,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       }
       {
         double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
-#pragma omp for schedule(static, kChunk) nowait
+#pragma omp for schedule(static) nowait
         for (std::size_t f = 0; f < nf; ++f) {
           const std::size_t i = fluid[f];
           const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
@@ -467,7 +467,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
       for (int c = 0; c < 3; ++c) rz[c] = rz_new[c];
       // p = z + beta p; the barrier at the loop's end: the next product gathers every thread's p.
-#pragma omp for schedule(static, kChunk)
+#pragma omp for schedule(static)
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
         for (int c = 0; c < 3; ++c) p_[i][c] = z_[i][c] + beta[c] * p_[i][c];

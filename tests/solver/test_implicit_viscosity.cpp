@@ -256,3 +256,38 @@ TEST(ImplicitViscosity, PairWeightsAreSymmetricAndGiveTheSolveItself) {
   EXPECT_EQ(sg.iterations, so.iterations);
   EXPECT_EQ(pb.max_diff(given, own), 0.0);
 }
+
+// The CG runs in one parallel region whose dot products are per-thread partial sums added in thread order
+// (implicit_viscosity.cpp), so a solve repeated on 3 threads (where a reduction's combining order would
+// show) gives the same bits; 1, 2 and 3 threads give one answer to the tolerance; and symmetric Gauss-Seidel,
+// a serial sweep inside the region, converges to it too.
+TEST(ImplicitViscosity, TeamSolveRepeatsBitForBitAndAgreesAcrossThreadCounts) {
+  Problem pb(cube());
+  std::vector<Vec3> vref;
+  ImplicitViscositySolver reference(Preconditioner::Jacobi);
+  ASSERT_TRUE(pb.solve(reference, 1e-12, vref).converged);
+  const double dv = pb.max_change(vref);
+  ASSERT_GT(dv, 0.01);
+  const auto run = [&](Preconditioner pc, int threads, std::vector<Vec3>& out) {
+    ImplicitViscositySolver s(pc);
+    out = pb.v;
+    return s.solve(pb.P, pb.nl, pb.search, pb.kernel, pb.mu, pb.rho, 1e-4, 1e-6, 2000, threads, pb.fluid, out);
+  };
+  std::vector<Vec3> a, b, one, two, sgs;
+  const auto sa = run(Preconditioner::Jacobi, 3, a);
+  const auto sb = run(Preconditioner::Jacobi, 3, b);
+  const auto s1 = run(Preconditioner::Jacobi, 1, one);
+  const auto s2 = run(Preconditioner::Jacobi, 2, two);
+  const auto ss = run(Preconditioner::SymmetricGaussSeidel, 2, sgs);
+  std::printf("team CG to 1e-6: iterations jacobi 1/2/3 threads %d/%d/%d, sgs %d; error / max dv: %.2e / %.2e / "
+              "%.2e, sgs %.2e\n", s1.iterations, s2.iterations, sa.iterations, ss.iterations,
+              pb.max_diff(one, vref) / dv, pb.max_diff(two, vref) / dv, pb.max_diff(a, vref) / dv,
+              pb.max_diff(sgs, vref) / dv);
+  ASSERT_TRUE(sa.converged && sb.converged && s1.converged && s2.converged && ss.converged);
+  EXPECT_EQ(sa.iterations, sb.iterations);
+  EXPECT_EQ(sa.residual, sb.residual);
+  EXPECT_EQ(pb.max_diff(a, b), 0.0);
+  for (const auto* x : {&one, &two, &a, &sgs}) EXPECT_LT(pb.max_diff(*x, vref), 1e-5 * dv);
+  EXPECT_LE(std::abs(s1.iterations - sa.iterations), 1);
+  EXPECT_LE(ss.iterations, s1.iterations);
+}
