@@ -185,6 +185,23 @@ void ImplicitViscositySolver::residual_team(const NeighborList& nl, const std::v
   for (int c = 0; c < 3; ++c) rr[c] = s[c];
 }
 
+// On this thread's rows: z = D^-1 r when `jacobi` (the other preconditioners have filled z_ already), p = z
+// when `restart`, and this thread's parts of r.z and r.r (per component) into rz and rr.
+void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr) {
+  const std::vector<std::uint32_t>& fluid = *fluid_;
+  const std::size_t nf = fluid.size();
+  double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};  // (locals: rz and rr may alias the vectors)
+#pragma omp for schedule(static) nowait
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t i = fluid[f];
+    const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
+    z_[i] = z;
+    if (restart) p_[i] = z;
+    for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+  }
+  for (int c = 0; c < 3; ++c) { rz[c] = srz[c]; rr[c] = srr[c]; }
+}
+
 // z_ = M^-1 r_ for the preconditioners that read other rows (incomplete Cholesky, symmetric Gauss-Seidel);
 // Jacobi is done row by row inside the CG loops. Reads every thread's r_: call after a barrier. Ends in one.
 void ImplicitViscositySolver::precondition_team(const Particles& P, const NeighborList& nl) {
@@ -402,18 +419,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp barrier
       precondition_team(P, nl);
     }
-    {
-      double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
-#pragma omp for schedule(static) nowait
-      for (std::size_t f = 0; f < nf; ++f) {
-        const std::size_t i = fluid[f];
-        const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
-        z_[i] = z;
-        p_[i] = z;
-        for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
-      }
-      for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
-    }
+    preconditioned_sums_team(jacobi, true, my + kRz, my + kRr);
 #pragma omp barrier
     sum(kRz, rz);
     sum(kRr, rr);
@@ -448,17 +454,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp barrier
         precondition_team(P, nl);
       }
-      {
-        double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
-#pragma omp for schedule(static) nowait
-        for (std::size_t f = 0; f < nf; ++f) {
-          const std::size_t i = fluid[f];
-          const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
-          z_[i] = z;
-          for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
-        }
-        for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
-      }
+      preconditioned_sums_team(jacobi, false, my + kRz, my + kRr);
 #pragma omp barrier
       double rz_new[3];
       sum(kRz, rz_new);

@@ -97,6 +97,7 @@ class ImplicitViscositySolver {
   Vec3 product_row(const NeighborList& nl, const std::vector<Vec3>& x, std::size_t i) const;  // row i of A x
   void residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr);  // r_ = b_ - A x
   void precondition_team(const Particles& P, const NeighborList& nl);  // z_ = M^-1 r_, IC or SGS
+  void preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr);  // z, p, r.z, r.r
   void ic_apply_team();  // z_ = W L^-T L^-1 W r_, block by block
   void factorize(const Particles& P, const NeighborList& nl, std::uint64_t numbering);
   Preconditioner pc_;
