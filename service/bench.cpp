@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <sstream>
@@ -32,6 +33,13 @@ std::string cpu_model() {
   for (std::string line; std::getline(f, line);)
     if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
   return "unknown";
+}
+
+// The OpenMP wait policy the figures were taken with: it moves a Kato step by ~17 % on this VM (a passive
+// thread sleeps at once, and a fork or barrier then costs a wake-up; docs/performance.md, session 7).
+std::string wait_policy() {
+  const char* p = std::getenv("OMP_WAIT_POLICY");
+  return p && *p ? std::string("OMP_WAIT_POLICY=") + p : std::string("OMP_WAIT_POLICY unset (libgomp: spin, then sleep)");
 }
 
 double load1() {
@@ -90,7 +98,8 @@ int bench_scene(const std::string& file, double end, int threads, int repeats) {
     return 2;
   }
   std::printf("snowsph bench: %s from 0 to %.3g s, %d thread(s), median of %d run(s)\n", file.c_str(), end, threads, repeats);
-  std::printf("machine: %s, %u hardware threads, load %.2f\n", cpu_model().c_str(), std::thread::hardware_concurrency(), load1());
+  std::printf("machine: %s, %u hardware threads, load %.2f; %s\n", cpu_model().c_str(),
+              std::thread::hardware_concurrency(), load1(), wait_policy().c_str());
   std::printf("%6s %8s %9s %8s %12s %10s %10s %14s %14s\n", "skip", "fluid", "boundary", "steps", "active_mean",
               "active_max", "wall_s", "p-steps/s", "fluid-p-st/s");
   for (bool skip : {true, false}) {
@@ -234,8 +243,9 @@ int cmd_bench(const std::vector<std::string>& args) {
   const std::time_t now = std::time(nullptr);
   char date[64];
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-  std::printf("snowsph bench, %s\nmachine: %s, %u hardware threads; compiler GCC %s; load (1 min) %.2f\n", date,
-              cpu_model().c_str(), std::thread::hardware_concurrency(), __VERSION__, load1());
+  std::printf("snowsph bench, %s\nmachine: %s, %u hardware threads; compiler GCC %s; load (1 min) %.2f; %s\n",
+              date, cpu_model().c_str(), std::thread::hardware_concurrency(), __VERSION__, load1(),
+              wait_policy().c_str());
 
   Figures floor[2];
   if (want("floor")) {
