@@ -39,7 +39,8 @@ std::string cpu_model() {
 // thread sleeps at once, and a fork or barrier then costs a wake-up; docs/performance.md, session 7).
 std::string wait_policy() {
   const char* p = std::getenv("OMP_WAIT_POLICY");
-  return p && *p ? std::string("OMP_WAIT_POLICY=") + p : std::string("OMP_WAIT_POLICY unset (libgomp: spin, then sleep)");
+  if (p && *p) return std::string("OMP_WAIT_POLICY=") + p;
+  return "OMP_WAIT_POLICY unset (libgomp: spin, then sleep)";
 }
 
 double load1() {

@@ -124,8 +124,8 @@ void ImplicitViscositySolver::factorize(const Particles& P, const NeighborList& 
 // loops share the fluid by `omp for schedule(static)`, one contiguous block of rows per thread (faster at
 // the paper resolution than interleaved chunks of 256 rows: measured), and the same rows go to the same
 // thread in every loop (OpenMP 5.1, 2.11.4: equal bounds and schedule), so a row written in one loop is read
-// by its own thread in the next without a barrier. Barriers stand only where a thread reads other threads' rows (a
-// product gathers x_j) or their partial sums.
+// by its own thread in the next without a barrier. Barriers stand only where a thread reads other threads'
+// rows (a product gathers x_j) or their partial sums.
 
 // z = W L^-T L^-1 W r on each block; forward substitution by columns, then backward by columns of L (rows of
 // L^T). Serial within a block; the blocks run side by side. Reads every thread's r_: call after a barrier.
@@ -156,7 +156,9 @@ void ImplicitViscositySolver::ic_apply_team() {
 // Row i of (M + dt L) x: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls' entries of x are zero
 // (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no test of j's kind and
 // vectorises (gathers of x_j).
-[[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl, const std::vector<Vec3>& x, std::size_t i) const {
+[[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl,
+                                                                       const std::vector<Vec3>& x,
+                                                                       std::size_t i) const {
   const double* X = &x.data()->x;
   const double* c = coef_.data();
   const std::uint32_t* idx = nl.index.data();
@@ -372,7 +374,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   const bool jacobi = !(pc_ == Preconditioner::IncompleteCholesky && ic_ && ic_->ok) &&
                       pc_ != Preconditioner::SymmetricGaussSeidel;  // (an IC that broke down leaves Jacobi)
   part_.resize(static_cast<std::size_t>(std::max(threads, 1)));
-  double r0 = 0, rr_end = 0;
+  double r0 = 0, target_end = 0, rr_end = 0;  // written by the region's master
   bool guessed = false;
   int iterations = 0;
 #pragma omp parallel num_threads(threads)
@@ -473,6 +475,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp master
     {
       r0 = r0_all;
+      target_end = target;
       rr_end = worst(rr);
       iterations = it;
     }
@@ -480,7 +483,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   st.iterations = iterations;
   st.guessed = guessed;
   st.residual = r0 > 0 ? rr_end / r0 : 0.0;
-  st.converged = rr_end <= std::max(tol * r0, 1e-14 * scale) && std::isfinite(st.residual);
+  st.converged = rr_end <= target_end && std::isfinite(st.residual);
   if (pc_ == Preconditioner::IncompleteCholesky && ic_->ok) {
     Factor& F = *ic_;
     if (F.solves++ == 0) F.first_iterations = st.iterations;
