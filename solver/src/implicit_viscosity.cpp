@@ -155,7 +155,7 @@ void ImplicitViscositySolver::ic_apply_team() {
 
 // Row i of (M + dt L) x: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls' entries of x are zero
 // (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no test of j's kind and
-// vectorises (gathers of x_j).
+// vectorises (gathers of x_j); with a split list (the walls passive: NeighborList) it stops at the walls.
 [[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl,
                                                                        const std::vector<Vec3>& x,
                                                                        std::size_t i) const {
@@ -163,8 +163,10 @@ void ImplicitViscositySolver::ic_apply_team() {
   const double* c = coef_.data();
   const std::uint32_t* idx = nl.index.data();
   double sx = 0, sy = 0, sz = 0;
+  // Only the active (fluid) partners: a wall's x_j is 0. On the flume's thin sheet of snow, the walls are a
+  // large share of every fluid row.
 #pragma omp simd reduction(+ : sx, sy, sz)
-  for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+  for (std::uint32_t k = nl.offset[i]; k < nl.active_end(i); ++k) {
     const std::uint32_t j3 = 3 * idx[k];
     sx += c[k] * X[j3]; sy += c[k] * X[j3 + 1]; sz += c[k] * X[j3 + 2];
   }

@@ -173,21 +173,28 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   // cost more than all the fluid); their lists are the transpose of the searched points' passive neighbours.
   std::vector<std::uint32_t>& fill = scratch_b_;  // passive points: list length, then next free slot
   fill.assign(passive ? n : 0, 0);
+  // With passive points, a searched point's active partners are written first (the implicit solve's products
+  // read only those: a passive partner's unknown is 0); split[i] holds their count until the offsets are known.
+  if (passive) out.split.assign(n, 0);
+  else out.split.clear();
 #pragma omp parallel num_threads(nt)
   {
   std::vector<std::uint32_t> buf(capacity);
 #pragma omp for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;
-    std::uint32_t c = 0;
+    std::uint32_t c = 0, c_active = 0;
     visit(i, buf.data(), [&](std::uint32_t j) {
       ++c;
       if (passive && (*passive)[j]) {
 #pragma omp atomic
         ++fill[j];
+      } else {
+        ++c_active;
       }
     });
     out.offset[i + 1] = c;
+    if (passive) out.split[i] = c_active;
   }
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -203,20 +210,26 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;
     std::uint32_t* dst = out.index.data() + out.offset[i];
-    visit(i, buf.data(), [&](std::uint32_t j) { *dst++ = j; });
+    if (!passive) {
+      visit(i, buf.data(), [&](std::uint32_t j) { *dst++ = j; });
+      continue;
+    }
+    std::uint32_t* dst_passive = dst + out.split[i];
+    visit(i, buf.data(), [&](std::uint32_t j) { *((*passive)[j] ? dst_passive : dst)++ = j; });
+    out.split[i] += out.offset[i];
   }
   }
   if (!passive) return;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!searched(i)) out.split[i] = out.offset[i + 1];  // (a passive point's list, filled below: all active)
   // Append each searched point to the lists of its passive neighbours in point order, so every list's order
   // is fixed whatever the thread count.
   const auto& pas = *passive;
   for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
   for (std::size_t i = 0; i < n; ++i) {
     if (pas[i]) continue;
-    for (std::uint32_t k = out.offset[i]; k < out.offset[i + 1]; ++k) {
-      const std::uint32_t j = out.index[k];
-      if (pas[j]) out.index[fill[j]++] = static_cast<std::uint32_t>(i);
-    }
+    for (std::uint32_t k = out.split[i]; k < out.offset[i + 1]; ++k)  // i's passive partners
+      out.index[fill[out.index[k]]++] = static_cast<std::uint32_t>(i);
   }
 }
 

@@ -129,7 +129,16 @@ TEST(NeighborSearch, PassivePairsSkipped) {
     std::vector<std::uint32_t> got(nl.index.begin() + nl.offset[i], nl.index.begin() + nl.offset[i + 1]);
     std::sort(got.begin(), got.end());
     ASSERT_EQ(got, want);
+    // Active partners first, up to split (the implicit solve's products read only those).
+    ASSERT_GE(nl.split[i], nl.offset[i]);
+    ASSERT_LE(nl.split[i], nl.offset[i + 1]);
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
+      EXPECT_EQ(passive[nl.index[k]] != 0, k >= nl.split[i]) << "point " << i << ", entry " << k - nl.offset[i];
   }
+  NeighborList one;  // and the same list, split included, on one thread
+  ns.find_neighbors(p, one, 1, nullptr, &passive);
+  EXPECT_EQ(one.index, nl.index);
+  EXPECT_EQ(one.split, nl.split);
 }
 
 TEST(NeighborSearch, RejectsTooShortPeriodicAxis) {

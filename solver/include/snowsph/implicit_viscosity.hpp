@@ -76,6 +76,7 @@ class ImplicitViscositySolver {
   // guess (optional, per particle): the expected change of the fluid velocities, e.g. the last step's; CG then
   // starts from v + guess, unless that start's residual is larger than v's. The target stays tol times v's
   // residual, so a guess saves iterations without loosening the solve.
+  // nl: the fluid rows' partners; when it is split (NeighborList), its passive points must be the walls.
   // weights (optional, along nl): morris_pair_weight() of each entry of the fluid rows, as the caller computed
   // them (the Simulation: in the step's half-step rate pass, at x^{n+1/2}); without them they are computed
   // here by pair_weights() from P.x and rho_eff. Either way rho_eff is not read otherwise.

@@ -17,11 +17,17 @@ struct Box {
   Vec3 size() const { return max - min; }
 };
 
-// Neighbours of particle i are index[offset[i] .. offset[i+1]); i itself is excluded.
+// Neighbours of particle i are index[offset[i] .. offset[i+1]); i itself is excluded. A list built with
+// passive points (find_neighbors) has each searched point's active partners first: index[offset[i] ..
+// split[i]) are active, index[split[i] .. offset[i+1]) passive (a passive point's partners are all active:
+// split[i] = offset[i+1]). Without passive points `split` is empty.
 struct NeighborList {
   std::vector<std::uint32_t> offset;
   std::vector<std::uint32_t> index;
+  std::vector<std::uint32_t> split;
   std::size_t count(std::size_t i) const { return offset[i + 1] - offset[i]; }
+  // End of i's active partners (all of them when the list has no split).
+  std::uint32_t active_end(std::size_t i) const { return split.empty() ? offset[i + 1] : split[i]; }
   std::size_t total() const { return index.size(); }
 };
 
