@@ -9,13 +9,16 @@ namespace snowsph {
 
 FlumeProfile::FlumeProfile(double slope_angle_deg, double slope_length, double runout_length, double fillet_radius)
     : theta_(slope_angle_deg * std::numbers::pi / 180.0), Ls_(slope_length), Lr_(runout_length), R_(fillet_radius) {
+  cos_ = std::cos(theta_);
+  sin_ = std::sin(theta_);
+  tan_ = std::tan(theta_);
   // The fillet is tangent to both panels; its tangent points lie d = R tan(theta/2) from the corner.
   d_ = R_ * std::tan(0.5 * theta_);
-  xc_ = Ls_ * std::cos(theta_);
-  ztop_ = Ls_ * std::sin(theta_);
+  xc_ = Ls_ * cos_;
+  ztop_ = Ls_ * sin_;
   xend_ = xc_ + Lr_;
-  xt1_ = xc_ - d_ * std::cos(theta_);
-  zt1_ = d_ * std::sin(theta_);
+  xt1_ = xc_ - d_ * cos_;
+  zt1_ = d_ * sin_;
   xt2_ = xc_ + d_;
   s_t1_ = Ls_ - d_;
   s_t2_ = s_t1_ + R_ * theta_;
@@ -23,7 +26,7 @@ FlumeProfile::FlumeProfile(double slope_angle_deg, double slope_length, double r
 }
 
 Vec3 FlumeProfile::point(double s) const {
-  if (s <= s_t1_) return {s * std::cos(theta_), 0, ztop_ - s * std::sin(theta_)};
+  if (s <= s_t1_) return {s * cos_, 0, ztop_ - s * sin_};
   if (s >= s_t2_) return {xt2_ + (s - s_t2_), 0, 0};
   // On the arc, centre O = (xt2, R); beta is the angle of the normal from the vertical.
   const double beta = theta_ - (s - s_t1_) / R_;
@@ -31,21 +34,21 @@ Vec3 FlumeProfile::point(double s) const {
 }
 
 Vec3 FlumeProfile::normal(double s) const {
-  if (s <= s_t1_) return {std::sin(theta_), 0, std::cos(theta_)};
+  if (s <= s_t1_) return {sin_, 0, cos_};
   if (s >= s_t2_) return {0, 0, 1};
   const double beta = theta_ - (s - s_t1_) / R_;
   return {std::sin(beta), 0, std::cos(beta)};
 }
 
 double FlumeProfile::surface_z(double x) const {
-  if (x <= xt1_) return ztop_ - x * std::tan(theta_);
+  if (x <= xt1_) return ztop_ - x * tan_;
   if (x >= xt2_) return 0.0;
   const double u = xt2_ - x;
   return R_ - std::sqrt(std::max(0.0, R_ * R_ - u * u));
 }
 
 double FlumeProfile::cos_slope(double x) const {
-  if (x <= xt1_) return std::cos(theta_);
+  if (x <= xt1_) return cos_;
   if (x >= xt2_) return 1.0;
   const double u = (xt2_ - x) / R_;
   return std::sqrt(std::max(0.0, 1.0 - u * u));
@@ -53,7 +56,7 @@ double FlumeProfile::cos_slope(double x) const {
 
 FlumeProfile::Projection FlumeProfile::project(double x, double z) const {
   // Nearest point on each of the three pieces (each clamped to its own extent), then the closest of them.
-  const double c = std::cos(theta_), sn = std::sin(theta_);
+  const double c = cos_, sn = sin_;
   Projection best{0, 0};
   double best_d2 = std::numeric_limits<double>::infinity();
   auto consider = [&](double s, const Vec3& q, const Vec3& n) {

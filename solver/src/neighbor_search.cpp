@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <omp.h>
+
 #include "row_scan.hpp"
 
 namespace snowsph {
@@ -46,24 +48,55 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
   const std::size_t n = points.size();
   constexpr std::uint32_t kOut = 0xFFFFFFFFu;  // not binned
   point_cell_.resize(n);
-  // Each point's cell, in parallel (on the Kato flume most points are walls: a build bins ~10^5 of them);
-  // the counting sort after it is serial, one increment and one store per point.
-#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (include && !(*include)[i]) { point_cell_[i] = kOut; continue; }
-    const auto c = cell_of(points[i]);
-    point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
+  // Each point's cell (on the Kato flume most points are walls: a build bins ~10^5 of them), and the loops over
+  // every cell (~10^6 on the flume, most of them empty: the counts, their prefix sums, the copy the sort
+  // fills from) are shared among the threads; the per-point counting and placing stay serial (they would
+  // race), one increment and one store per point.
+  const int nt = std::max(1, threads);
+  const std::size_t nc = cell_start_.size() - 1;
+  block_sum_.assign(static_cast<std::size_t>(nt) + 1, 0);
+  fill_.resize(nc);
+  std::uint32_t max_count = 0;
+#pragma omp parallel num_threads(nt)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n; ++i) {
+      if (include && !(*include)[i]) { point_cell_[i] = kOut; continue; }
+      const auto c = cell_of(points[i]);
+      point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
+    }
+#pragma omp for schedule(static)
+    for (std::size_t c = 0; c <= nc; ++c) cell_start_[c] = 0;
+#pragma omp single
+    for (std::size_t i = 0; i < n; ++i)
+      if (point_cell_[i] != kOut) ++cell_start_[point_cell_[i] + 1];
+    // Blocked scan: each thread sums its block, the block totals are added up, each block adds its offset.
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+    const std::size_t b = 1 + nc * static_cast<std::size_t>(t) / team, e = 1 + nc * (t + 1ull) / team;
+    std::uint32_t sum = 0, local_max = 0;
+    for (std::size_t c = b; c < e; ++c) {
+      local_max = std::max(local_max, cell_start_[c]);
+      sum += cell_start_[c];
+      cell_start_[c] = sum;
+    }
+    block_sum_[static_cast<std::size_t>(t) + 1] = sum;
+#pragma omp critical(snowsph_cell_max)
+    max_count = std::max(max_count, local_max);
+#pragma omp barrier
+#pragma omp single
+    for (int u = 1; u <= team; ++u) block_sum_[static_cast<std::size_t>(u)] += block_sum_[static_cast<std::size_t>(u) - 1];
+    const std::uint32_t before = block_sum_[static_cast<std::size_t>(t)];
+    for (std::size_t c = b; c < e; ++c) cell_start_[c] += before;
+#pragma omp barrier
+#pragma omp for schedule(static) nowait
+    for (std::size_t c = 0; c < nc; ++c) fill_[c] = cell_start_[c];  // each cell's next free slot
   }
-  std::fill(cell_start_.begin(), cell_start_.end(), 0u);
-  std::size_t binned = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (point_cell_[i] != kOut) { ++cell_start_[point_cell_[i] + 1]; ++binned; }
-  for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+  max_count_ = max_count;
   // Counting sort: stable, so points within a cell keep their relative order (deterministic neighbour order).
+  const std::size_t binned = cell_start_[nc];
   sorted_.resize(binned);
-  std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    if (point_cell_[i] != kOut) sorted_[fill[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
+    if (point_cell_[i] != kOut) sorted_[fill_[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
 }
 
 int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange* out) const {
@@ -108,12 +141,6 @@ int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange*
       add(linear(std::max(x0, 0), cy, cz), linear(std::min(x1, n_[0] - 1), cy, cz));
     }
   return count;
-}
-
-std::size_t NeighborhoodSearch::max_cell_count() const {
-  std::uint32_t m = 0;
-  for (std::size_t c = 0; c + 1 < cell_start_.size(); ++c) m = std::max(m, cell_start_[c + 1] - cell_start_[c]);
-  return m;
 }
 
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,

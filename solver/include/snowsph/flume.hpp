@@ -45,6 +45,7 @@ class FlumeProfile {
 
  private:
   double theta_ = 0, Ls_ = 0, Lr_ = 0, R_ = 0;
+  double cos_ = 1, sin_ = 0, tan_ = 0;  // of theta_, once: surface_z() runs per particle in the metrics
   double d_ = 0;                   // tangent length R tan(theta/2)
   double xc_ = 0, ztop_ = 0, xend_ = 0;
   double xt1_ = 0, zt1_ = 0, xt2_ = 0;  // fillet tangent points (T2 on the floor, z = 0)

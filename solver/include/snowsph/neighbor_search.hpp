@@ -57,7 +57,7 @@ class NeighborhoodSearch {
   static constexpr int kMaxRanges = 18;
   int candidate_ranges(const Vec3& p, double reach, SlotRange* out) const;
   // The most points binned in any one cell (after update()).
-  std::size_t max_cell_count() const;
+  std::size_t max_cell_count() const { return max_count_; }
   const Box& domain() const { return domain_; }
   // Fills out with every pair closer than the radius (as binned by the last update()). When `wanted` is
   // given, only points with wanted[i] != 0 get a neighbour list (others get an empty one); all points are
@@ -121,6 +121,8 @@ class NeighborhoodSearch {
   std::array<double, 3> inv_cell_{0, 0, 0};
   std::array<double, 3> period_{0, 0, 0};
   std::vector<std::uint32_t> cell_start_;  // size ncells+1
+  std::uint32_t max_count_ = 0;            // points in the fullest cell (last update())
+  std::vector<std::uint32_t> fill_, block_sum_;  // update()'s scratch, kept to avoid reallocation
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
   mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell
