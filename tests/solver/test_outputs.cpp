@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <regex>
@@ -76,6 +77,15 @@ TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
   EXPECT_EQ(summary["particles"]["fluid"], res.fluid_particles);
   EXPECT_GT(summary["time_step"]["governed_by"]["courant"].get<int>(), 0);
   EXPECT_TRUE(summary["metrics"].contains("front_Z"));
+  // The wait policy the timing was taken under, as the environment says (libgomp read it at start-up;
+  // changing it now changes only what the summary reports).
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  const std::string saved = policy ? policy : "";
+  setenv("OMP_WAIT_POLICY", "ACTIVE", 1);
+  EXPECT_EQ(run_summary(s, res, 1)["openmp_wait_policy"], "ACTIVE");
+  unsetenv("OMP_WAIT_POLICY");
+  EXPECT_EQ(run_summary(s, res, 1)["openmp_wait_policy"], "unset");
+  if (policy) setenv("OMP_WAIT_POLICY", saved.c_str(), 1);
   EXPECT_FALSE(std::filesystem::exists(dir / "summary.json.tmp"));
   std::filesystem::remove_all(dir);
 }
