@@ -101,6 +101,18 @@ TEST(NeighborSearch, SameListForAnyThreadCount) {
   ns.find_neighbors(p, b, 2);
   EXPECT_EQ(a.offset, b.offset);
   EXPECT_EQ(a.index, b.index);
+  // Binning on 2 and 3 threads (update()'s blocked scan over the cells) gives the same cell order and list.
+  const auto order = ns.cell_order();
+  const std::size_t fullest = ns.max_cell_count();
+  for (int threads : {2, 3}) {
+    ns.update(p, nullptr, threads);
+    EXPECT_EQ(ns.cell_order(), order) << threads << " threads";
+    EXPECT_EQ(ns.max_cell_count(), fullest);
+    NeighborList c;
+    ns.find_neighbors(p, c, threads);
+    EXPECT_EQ(c.index, a.index);
+  }
+  EXPECT_GT(fullest, 0u);
 }
 
 TEST(NeighborSearch, CellOrderIsAPermutationGroupingCells) {
