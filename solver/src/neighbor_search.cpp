@@ -30,7 +30,7 @@ NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::ar
   }
   const std::size_t ncells = static_cast<std::size_t>(n_[0]) * n_[1] * n_[2];
   if (ncells > (std::size_t{1} << 27)) throw std::invalid_argument("neighbour grid too large");
-  cell_start_.assign(ncells + 1, 0);
+  cell_start_.assign(ncells + 2, 0);  // (one spare: update()'s counting sort fills in place)
 }
 
 std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
@@ -49,13 +49,15 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
   constexpr std::uint32_t kOut = 0xFFFFFFFFu;  // not binned
   point_cell_.resize(n);
   // Each point's cell (on the Kato flume most points are walls: a build bins ~10^5 of them), and the loops over
-  // every cell (~10^6 on the flume, most of them empty: the counts, their prefix sums, the copy the sort
-  // fills from) are shared among the threads; the per-point counting and placing stay serial (they would
-  // race), one increment and one store per point.
+  // every cell (~3.5 10^6 on the flume at dx = 0.01 m, most of them empty: zeroing the counts, their prefix
+  // sums) are shared among the threads; the per-point counting and placing stay serial (they would race),
+  // one increment and one store per point. The sort fills in place, with no copy of the starts: point counts
+  // go to cell_start_[c + 2], so that after the prefix sums cell_start_[c + 1] is the start of cell c;
+  // placing a point advances it, and once all are placed cell_start_[c + 1] is the end of cell c, i.e. the
+  // start of cell c + 1, and cell_start_[c] the start of cell c for every c (cell_start_[0] stays 0).
   const int nt = std::max(1, threads);
-  const std::size_t nc = cell_start_.size() - 1;
+  const std::size_t nc = cell_start_.size() - 2;
   block_sum_.assign(static_cast<std::size_t>(nt) + 1, 0);
-  fill_.resize(nc);
   std::uint32_t max_count = 0;
 #pragma omp parallel num_threads(nt)
   {
@@ -66,13 +68,14 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
       point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
     }
 #pragma omp for schedule(static)
-    for (std::size_t c = 0; c <= nc; ++c) cell_start_[c] = 0;
+    for (std::size_t c = 0; c < nc + 2; ++c) cell_start_[c] = 0;
 #pragma omp single
     for (std::size_t i = 0; i < n; ++i)
-      if (point_cell_[i] != kOut) ++cell_start_[point_cell_[i] + 1];
-    // Blocked scan: each thread sums its block, the block totals are added up, each block adds its offset.
+      if (point_cell_[i] != kOut) ++cell_start_[point_cell_[i] + 2];
+    // Blocked scan of cell_start_[2 .. nc + 2): each thread sums its block, the block totals are added up,
+    // each block adds its offset.
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
-    const std::size_t b = 1 + nc * static_cast<std::size_t>(t) / team, e = 1 + nc * (t + 1ull) / team;
+    const std::size_t b = 2 + nc * static_cast<std::size_t>(t) / team, e = 2 + nc * (t + 1ull) / team;
     std::uint32_t sum = 0, local_max = 0;
     for (std::size_t c = b; c < e; ++c) {
       local_max = std::max(local_max, cell_start_[c]);
@@ -87,16 +90,13 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
     for (int u = 1; u <= team; ++u) block_sum_[static_cast<std::size_t>(u)] += block_sum_[static_cast<std::size_t>(u) - 1];
     const std::uint32_t before = block_sum_[static_cast<std::size_t>(t)];
     for (std::size_t c = b; c < e; ++c) cell_start_[c] += before;
-#pragma omp barrier
-#pragma omp for schedule(static) nowait
-    for (std::size_t c = 0; c < nc; ++c) fill_[c] = cell_start_[c];  // each cell's next free slot
   }
   max_count_ = max_count;
   // Counting sort: stable, so points within a cell keep their relative order (deterministic neighbour order).
-  const std::size_t binned = cell_start_[nc];
+  const std::size_t binned = cell_start_[nc + 1];
   sorted_.resize(binned);
   for (std::size_t i = 0; i < n; ++i)
-    if (point_cell_[i] != kOut) sorted_[fill_[point_cell_[i]]++] = static_cast<std::uint32_t>(i);
+    if (point_cell_[i] != kOut) sorted_[cell_start_[point_cell_[i] + 1]++] = static_cast<std::uint32_t>(i);
 }
 
 int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange* out) const {
@@ -146,7 +146,7 @@ int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange*
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
                                         std::vector<std::uint8_t>& mark, int threads) const {
   const std::size_t n = points.size();
-  cell_flag_.assign(cell_start_.size() - 1, 0);
+  cell_flag_.assign(cell_start_.size() - 2, 0);
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
   // (Serial: sources are the fluid, a minority of the points, and the flags would race.)
   for (std::size_t i = 0; i < n; ++i)

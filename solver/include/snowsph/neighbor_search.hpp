@@ -120,9 +120,9 @@ class NeighborhoodSearch {
   std::array<int, 3> n_{1, 1, 1};
   std::array<double, 3> inv_cell_{0, 0, 0};
   std::array<double, 3> period_{0, 0, 0};
-  std::vector<std::uint32_t> cell_start_;  // size ncells+1
+  std::vector<std::uint32_t> cell_start_;  // size ncells+2: [c] the first slot of cell c, [ncells] the end; one spare
   std::uint32_t max_count_ = 0;            // points in the fullest cell (last update())
-  std::vector<std::uint32_t> fill_, block_sum_;  // update()'s scratch, kept to avoid reallocation
+  std::vector<std::uint32_t> block_sum_;   // update()'s scratch, kept to avoid reallocation
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
   mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell
