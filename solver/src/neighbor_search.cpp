@@ -49,7 +49,7 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
   constexpr std::uint32_t kOut = 0xFFFFFFFFu;  // not binned
   point_cell_.resize(n);
   // Each point's cell (on the Kato flume most points are walls: a build bins ~10^5 of them), and the loops over
-  // every cell (~3.5 10^6 on the flume at dx = 0.01 m, most of them empty: zeroing the counts, their prefix
+  // every cell (~3.6 10^6 on the flume at dx = 0.01 m, most of them empty: zeroing the counts, their prefix
   // sums) are shared among the threads; the per-point counting and placing stay serial (they would race),
   // one increment and one store per point. The sort fills in place, with no copy of the starts: point counts
   // go to cell_start_[c + 2], so that after the prefix sums cell_start_[c + 1] is the start of cell c;
