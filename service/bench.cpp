@@ -12,7 +12,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <sstream>
@@ -22,6 +21,7 @@
 #include "cli.hpp"
 #include "snowsph/run.hpp"
 #include "snowsph/scene_json.hpp"
+#include "snowsph/summary_json.hpp"
 
 namespace snowsph::cli {
 namespace {
@@ -38,9 +38,8 @@ std::string cpu_model() {
 // The OpenMP wait policy the figures were taken with: it moves a Kato step by ~17 % on this VM (a passive
 // thread sleeps at once, and a fork or barrier then costs a wake-up; docs/performance.md, session 7).
 std::string wait_policy() {
-  const char* p = std::getenv("OMP_WAIT_POLICY");
-  if (p && *p) return std::string("OMP_WAIT_POLICY=") + p;
-  return "OMP_WAIT_POLICY unset (libgomp: spin, then sleep)";
+  const std::string p = omp_wait_policy();
+  return p == "unset" ? "OMP_WAIT_POLICY unset (libgomp: spin, then sleep)" : "OMP_WAIT_POLICY=" + p;
 }
 
 double load1() {

@@ -56,10 +56,10 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
   // placing a point advances it, and once all are placed cell_start_[c + 1] is the end of cell c, i.e. the
   // start of cell c + 1, and cell_start_[c] the start of cell c for every c (cell_start_[0] stays 0).
   const int nt = std::max(1, threads);
-  const std::size_t nc = cell_start_.size() - 2;
+  const std::size_t nc = cell_count();
   block_sum_.assign(static_cast<std::size_t>(nt) + 1, 0);
   std::uint32_t max_count = 0;
-#pragma omp parallel num_threads(nt)
+#pragma omp parallel num_threads(nt) reduction(max : max_count)
   {
 #pragma omp for schedule(static) nowait
     for (std::size_t i = 0; i < n; ++i) {
@@ -76,15 +76,13 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
     // each block adds its offset.
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
     const std::size_t b = 2 + nc * static_cast<std::size_t>(t) / team, e = 2 + nc * (t + 1ull) / team;
-    std::uint32_t sum = 0, local_max = 0;
+    std::uint32_t sum = 0;
     for (std::size_t c = b; c < e; ++c) {
-      local_max = std::max(local_max, cell_start_[c]);
+      max_count = std::max(max_count, cell_start_[c]);
       sum += cell_start_[c];
       cell_start_[c] = sum;
     }
     block_sum_[static_cast<std::size_t>(t) + 1] = sum;
-#pragma omp critical(snowsph_cell_max)
-    max_count = std::max(max_count, local_max);
 #pragma omp barrier
 #pragma omp single
     for (int u = 1; u <= team; ++u) block_sum_[static_cast<std::size_t>(u)] += block_sum_[static_cast<std::size_t>(u) - 1];
@@ -146,7 +144,7 @@ int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange*
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
                                         std::vector<std::uint8_t>& mark, int threads) const {
   const std::size_t n = points.size();
-  cell_flag_.assign(cell_start_.size() - 2, 0);
+  cell_flag_.assign(cell_count(), 0);
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
   // (Serial: sources are the fluid, a minority of the points, and the flags would race.)
   for (std::size_t i = 0; i < n; ++i)

@@ -17,11 +17,6 @@ nlohmann::json ring_json(const std::vector<std::array<double, 2>>& ring) {
 template <class T>
 nlohmann::json opt(const std::optional<T>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
 
-std::string omp_wait_policy() {
-  const char* p = std::getenv("OMP_WAIT_POLICY");
-  return p && *p ? std::string(p) : std::string("unset");
-}
-
 // summary.json's "avalanche" object (docs/output-format.md).
 nlohmann::json avalanche_json(const Flume& f, const AvalancheResult& a) {
   using nlohmann::json;
@@ -63,6 +58,11 @@ nlohmann::json avalanche_json(const Flume& f, const AvalancheResult& a) {
 
 }  // namespace
 
+std::string omp_wait_policy() {
+  const char* p = std::getenv("OMP_WAIT_POLICY");
+  return p && *p ? std::string(p) : std::string("unset");
+}
+
 nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) {
   using nlohmann::json;
   const auto& c = scene.solver;
@@ -102,7 +102,7 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
       {"wall_seconds", r.wall_seconds},
       {"threads", threads},
       // The OpenMP wait policy moves a Kato step by ~17 % on the project's VM (docs/performance.md), so a timing
-      // is read with it: the environment's value, or "unset" (libgomp's default: spin a while, then sleep).
+      // is read with it.
       {"openmp_wait_policy", omp_wait_policy()},
       {"particle_steps_per_second", r.particle_steps_per_second},
       {"fluid_particle_steps_per_second", fluid_rate},

@@ -121,6 +121,7 @@ class NeighborhoodSearch {
   std::array<double, 3> inv_cell_{0, 0, 0};
   std::array<double, 3> period_{0, 0, 0};
   std::vector<std::uint32_t> cell_start_;  // size ncells+2: [c] the first slot of cell c, [ncells] the end; one spare
+  std::size_t cell_count() const { return cell_start_.size() - 2; }
   std::uint32_t max_count_ = 0;            // points in the fullest cell (last update())
   std::vector<std::uint32_t> block_sum_;   // update()'s scratch, kept to avoid reallocation
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
