@@ -15,6 +15,7 @@
 #include <omp.h>
 
 #include "snowsph/physics.hpp"
+#include "partner_loads.hpp"
 
 namespace snowsph {
 
@@ -154,35 +155,29 @@ void ImplicitViscositySolver::ic_apply_team() {
 }
 
 // Row i of (M + dt L) x: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls' entries of x are zero
-// (walls hold no unknowns: p_ and the velocities are 0 there), so the loop needs no test of j's kind and
-// vectorises (gathers of x_j); with a split list (the walls passive: NeighborList) it stops at the walls.
+// (walls hold no unknowns), so the loop needs no test of j's kind; with a split list (the walls passive:
+// NeighborList) it stops at the walls. x is padded: one 256-bit load per partner instead of three gather
+// elements (partner_loads.hpp).
 [[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl,
-                                                                       const std::vector<Vec3>& x,
+                                                                       const std::vector<Vec3Padded>& x,
                                                                        std::size_t i) const {
-  const double* X = &x.data()->x;
-  const double* c = coef_.data();
-  const std::uint32_t* idx = nl.index.data();
-  double sx = 0, sy = 0, sz = 0;
-  // Only the active (fluid) partners: a wall's x_j is 0. On the flume's thin sheet of snow, the walls are a
-  // large share of every fluid row.
-#pragma omp simd reduction(+ : sx, sy, sz)
-  for (std::uint32_t k = nl.offset[i]; k < nl.active_end(i); ++k) {
-    const std::uint32_t j3 = 3 * idx[k];
-    sx += c[k] * X[j3]; sy += c[k] * X[j3 + 1]; sz += c[k] * X[j3 + 2];
-  }
-  return diag_[i] * x[i] - Vec3{sx, sy, sz};
+  return diag_[i] * x[i].v -
+         detail::padded_row_sum(coef_.data(), nl.index.data(), nl.offset[i], nl.active_end(i), x.data());
 }
 
-// r = b - (M + dt L) x on this thread's rows; rr[c] = this thread's part of |r_c|^2. Reads every thread's x:
-// call after a barrier.
+// r = b - (M + dt L) x on this thread's rows; rr[c] = this thread's part of |r_c|^2. Reads this thread's rows
+// of x (the static schedule's, as every loop of the solve), and every thread's padded copy after a barrier.
 void ImplicitViscositySolver::residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr) {
   const std::vector<std::uint32_t>& fluid = *fluid_;
   const std::size_t nf = fluid.size();
   double s[3] = {0, 0, 0};  // (locals, not rr: rr may alias the vectors, which would keep the sums in memory)
+  // x padded first (the product's loads); the loop ends in a barrier.
+#pragma omp for schedule(static)
+  for (std::size_t f = 0; f < nf; ++f) x_padded_[fluid[f]].v = x[fluid[f]];
 #pragma omp for schedule(static) nowait
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
-    const Vec3 r = b_[i] - product_row(nl, x, i);
+    const Vec3 r = b_[i] - product_row(nl, x_padded_, i);
     r_[i] = r;
     for (int c = 0; c < 3; ++c) s[c] += r[c] * r[c];
   }
@@ -200,7 +195,7 @@ void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart
     const std::size_t i = fluid[f];
     const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
     z_[i] = z;
-    if (restart) p_[i] = z;
+    if (restart) p_[i].v = z;
     for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
   }
   for (int c = 0; c < 3; ++c) { rz[c] = srz[c]; rr[c] = srr[c]; }
@@ -297,12 +292,12 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // the work is proportional to the fluid however many boundary particles there are.
   const std::size_t n = P.size(), nf = fluid.size();
   fluid_ = &fluid;
-  // Only the fluid's entries are written or read, except p_'s, whose wall entries apply() reads (as zero): no
+  // Only the fluid's entries are written or read (p_'s walls too, with a list without a split: below): no
   // clearing of the rest (on the Kato flume most of the list and of the particles are walls).
   coef_.resize(nl.index.size());
   diag_.resize(n);
   b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
-  p_.resize(n);
+  p_.resize(n); x_padded_.resize(n);
   if (!weights || weights->size() != nl.index.size()) {
     pair_weights(P, nl, search, kernel, rho_eff, fluid, threads, w_);
     weights = &w_;
@@ -319,8 +314,13 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   double* coef = coef_.data();
 #pragma omp parallel num_threads(threads)
   {
+  // The wall entries of the product's vectors are read as zero by a product over a list without a split (a
+  // split list's rows stop at the walls, so there they are never read and need no clearing: most particles
+  // of the flume are walls).
+  if (nl.split.empty()) {
 #pragma omp for schedule(static) nowait
-  for (std::size_t i = 0; i < n; ++i) p_[i] = Vec3{};
+    for (std::size_t i = 0; i < n; ++i) p_[i] = x_padded_[i] = Vec3Padded{};
+  }
 #pragma omp for schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
@@ -435,7 +435,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp for schedule(static) nowait
         for (std::size_t f = 0; f < nf; ++f) {
           const std::size_t i = fluid[f];
-          const Vec3 q = product_row(nl, p_, i), p = p_[i];
+          const Vec3 q = product_row(nl, p_, i), p = p_[i].v;
           q_[i] = q;
           for (int c = 0; c < 3; ++c) s[c] += p[c] * q[c];
         }
@@ -450,7 +450,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
         for (int c = 0; c < 3; ++c) {
-          v[i][c] += alpha[c] * p_[i][c];
+          v[i][c] += alpha[c] * p_[i].v[c];
           r_[i][c] -= alpha[c] * q_[i][c];
         }
       }
@@ -470,7 +470,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp for schedule(static)
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid[f];
-        for (int c = 0; c < 3; ++c) p_[i][c] = z_[i][c] + beta[c] * p_[i][c];
+        for (int c = 0; c < 3; ++c) p_[i].v[c] = z_[i][c] + beta[c] * p_[i].v[c];
       }
       ++it;
     }

@@ -72,6 +72,12 @@ void Simulation::evaluate(bool viscosity_needed) {
   // (eta2 = 0.01 h^2 also guards the Morris viscous term below.)
 
   const std::size_t na = active_.size();
+  const bool fused = !viscous || implicit;
+  // Walls never move, so their first record (position, velocity, mass, flag), and everyone's constants (wall
+  // normal and depth), are written only when the numbering or the set of particles taking part may have
+  // changed (a list build).
+  const bool all_records = records_.size() != 2 * n || records_build_ != list_builds_;
+  if (fused) { records_.resize(2 * n); records_build_ = list_builds_; }
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
@@ -80,6 +86,19 @@ void Simulation::evaluate(bool viscosity_needed) {
     p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
     rho_eff_[i] = r;
     p_rho2_[i] = p_[i] / (r * r);
+    if (fused) {
+      if (all_records || P_.is_fluid(i)) {
+        double* a = records_[2 * i].v;
+        a[0] = x[i].x; a[1] = x[i].y; a[2] = x[i].z; a[3] = v[i].x; a[4] = v[i].y; a[5] = v[i].z;
+        a[6] = m[i]; a[7] = fluid_f_[i];
+      }
+      double* b = records_[2 * i + 1].v;
+      b[0] = r; b[1] = rho[i]; b[2] = p_rho2_[i];
+      if (all_records) {
+        const Vec3 n_w = P_.wall_normal[i];
+        b[3] = n_w.x; b[4] = n_w.y; b[5] = n_w.z; b[6] = P_.wall_depth[i]; b[7] = 0.0;
+      }
+    }
   }
   if (!viscous || implicit) {
     // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).

@@ -6,7 +6,8 @@
 // Why a second version of the same sums: the pair loop is most of a step (docs/performance.md). One walk
 // instead of two saves the second distance, kernel gradient and gather of each pair; and the loops below are
 // written branch-free (selects, not ifs) over plain arrays so that `omp simd` turns them into AVX-512 code
-// with gathers (8 pairs at a time). The sums are reordered by the vector lanes, so results differ from the
+// (8 pairs at a time). The partners' fields are first copied, a row at a time, from their records into
+// consecutive arrays (partner_loads.hpp): gathering them field by field cost more than the arithmetic. The sums are reordered by the vector lanes, so results differ from the
 // two-pass loop at rounding level only; they still do not depend on the thread count (each particle's sum
 // is one thread's, in list order within the lanes).
 //
@@ -22,6 +23,7 @@
 #include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/physics.hpp"
 #include "snowsph/simulation.hpp"
+#include "partner_loads.hpp"
 
 namespace snowsph {
 
@@ -39,15 +41,24 @@ inline double axis_delta(double a, double b, double L) {
 
 template <bool Periodic>
 void Simulation::evaluate_fused(bool viscous) {
-  const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
-  // Positions, velocities and wall normals read as flat arrays (component c of particle j at 3 j + c): GCC
-  // vectorises a gather of a plain double with a computed index, not one of a struct member.
-  const double* X = &x.data()->x; const double* V = &v.data()->x; const double* WN = &P_.wall_normal.data()->x;
-  const double* rs = rho.data(); const double* ms = m.data(); const double* re = rho_eff_.data();
+  const auto& x = P_.x; const auto& v = P_.v;
+  const double* rs = P_.rho.data(); const double* ms = P_.mass.data(); const double* re = rho_eff_.data();
   const double* pr2 = p_rho2_.data(); const double* ff = fluid_f_.data();
-  const double* wd = P_.wall_depth.data();
+  const double* rec = records_.data()->v;  // evaluate() wrote them for this state
   const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
   const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* list = nl_.index.data();
+  // Each thread's row scratch holds the longest row (the scan's buffer, or the list's longest row of this build).
+  if (scratch_build_ != list_builds_ || scan || row_scratch_.size() != static_cast<std::size_t>(threads_)) {
+    std::size_t longest = 0;
+    if (scan) longest = scan_.capacity();
+    else
+      for (const std::uint32_t i : active_) longest = std::max<std::size_t>(longest, off[i + 1] - off[i]);
+    scratch_stride_ = detail::scratch_stride(longest);
+    row_scratch_.resize(static_cast<std::size_t>(threads_));
+    for (auto& buf : row_scratch_) buf.resize(2 * scratch_stride_);  // 16 fields of stride doubles, 8 per Line
+    scratch_build_ = list_builds_;
+  }
+  const std::size_t st = scratch_stride_;
   const Vec3 L = search_.periods();
 
   const double h = kernel_.h(), inv_h = 1.0 / h, alpha = kernel_.alpha();
@@ -100,47 +111,65 @@ void Simulation::evaluate_fused(bool viscous) {
     } else {
       k0 = off[i]; k1 = off[i + 1];
     }
+    // The row's partners, field by field: S[c * st + q] for partner idx[k0 + q].
+    const std::uint32_t n_row = k1 - k0;
+    double* S = row_scratch_[static_cast<std::size_t>(omp_get_thread_num())].data()->v;
+    detail::gather_records(rec, 2 * detail::kRecord, idx + k0, n_row, S, st);
+    const double* __restrict sx = S;
+    const double* __restrict sy = S + st;
+    const double* __restrict sz = S + 2 * st;
+    const double* __restrict svx = S + 3 * st;
+    const double* __restrict svy = S + 4 * st;
+    const double* __restrict svz = S + 5 * st;
+    const double* __restrict sm = S + 6 * st;
     if (ff[i] == 0.0) {
       // A boundary particle: continuity only (eq 24); its partners are all fluid.
       double drho = 0;
 #pragma omp simd reduction(+ : drho)
-      for (std::uint32_t k = k0; k < k1; ++k) {
-        const std::uint32_t j = idx[k], j3 = 3 * j;
-        const double dx = axis_delta<Periodic>(xi, X[j3], L.x), dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y),
-                     dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+      for (std::uint32_t q = 0; q < n_row; ++q) {
+        const double dx = axis_delta<Periodic>(xi, sx[q], L.x), dy = axis_delta<Periodic>(yi, sy[q], L.y),
+                     dz = axis_delta<Periodic>(zi, sz[q], L.z);
         const double r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
         const double F = kernel_F(R, r);
-        drho += ms[j] * F * ((vxi - V[j3]) * dx + (vyi - V[j3 + 1]) * dy + (vzi - V[j3 + 2]) * dz);
+        drho += sm[q] * F * ((vxi - svx[q]) * dx + (vyi - svy[q]) * dy + (vzi - svz[q]) * dz);
       }
       drho_[i] = drho;
       acc_[i] = Vec3{};
       continue;
     }
+    detail::gather_records(rec + detail::kRecord, 2 * detail::kRecord, idx + k0, n_row, S + 8 * st, st);
+    const double* __restrict sf = S + 7 * st;
+    const double* __restrict sre = S + 8 * st;
+    const double* __restrict srho = S + 9 * st;
+    const double* __restrict spr2 = S + 10 * st;
+    const double* __restrict snx = S + 11 * st;
+    const double* __restrict sny = S + 12 * st;
+    const double* __restrict snz = S + 13 * st;
+    const double* __restrict sdepth = S + 14 * st;
     const double rhoi = rs[i], pr2i = pr2[i];
-    // Pair k's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
+    // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
     struct PairTerms { double dx, dy, dz, r2, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
-    const auto pair_terms = [&](std::uint32_t k) {
+    const auto pair_terms = [&](std::uint32_t q) {
       PairTerms t;
-      const std::uint32_t j = idx[k], j3 = 3 * j;
-      t.dx = axis_delta<Periodic>(xi, X[j3], L.x);
-      t.dy = axis_delta<Periodic>(yi, X[j3 + 1], L.y);
-      t.dz = axis_delta<Periodic>(zi, X[j3 + 2], L.z);
+      t.dx = axis_delta<Periodic>(xi, sx[q], L.x);
+      t.dy = axis_delta<Periodic>(yi, sy[q], L.y);
+      t.dz = axis_delta<Periodic>(zi, sz[q], L.z);
       const double r2 = t.dx * t.dx + t.dy * t.dy + t.dz * t.dz, r = std::sqrt(r2), R = r * inv_h;
       const double F = kernel_F(R, r);
       t.r2 = r2; t.F = F;
       t.gx = F * t.dx; t.gy = F * t.dy; t.gz = F * t.dz;
-      t.vx = vxi - V[j3]; t.vy = vyi - V[j3 + 1]; t.vz = vzi - V[j3 + 2];
-      t.mj = ms[j]; t.rej = re[j]; t.fj = ff[j];
+      t.vx = vxi - svx[q]; t.vy = vyi - svy[q]; t.vz = vzi - svz[q];
+      t.mj = sm[q]; t.rej = sre[q]; t.fj = sf[q];
       t.drho = t.mj * (t.vx * t.gx + t.vy * t.gy + t.vz * t.gz);
       // Diffusion on fluid pairs only: psi_ij . grad W, psi = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2).
-      const double drho_dyn = (rs[j] - rhoi) - rhoH_coef * (up.x * t.dx + up.y * t.dy + up.z * t.dz);
-      t.diffusion = -t.fj * drho_dyn * F * r2 / (r2 + eta2) * (t.mj / rs[j]);
+      const double drho_dyn = (srho[q] - rhoi) - rhoH_coef * (up.x * t.dx + up.y * t.dy + up.z * t.dz);
+      t.diffusion = -t.fj * drho_dyn * F * r2 / (r2 + eta2) * (t.mj / srho[q]);
       const double vr = t.vx * t.dx + t.vy * t.dy + t.vz * t.dz;
       const double mu_av = h * vr / (r2 + av_eps);
       const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + t.rej));
       const double pi = vr < 0.0 ? pi_any : 0.0;  // approaching pairs only
-      const double s = t.mj * (pr2i + pr2[j] + pi);
+      const double s = t.mj * (pr2i + spr2[q] + pi);
       t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
       return t;
     };
@@ -150,26 +179,25 @@ void Simulation::evaluate_fused(bool viscous) {
     if (viscous) {
       const double vol_i = ms[i] / re[i];
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
-      for (std::uint32_t k = k0; k < k1; ++k) {
-        const PairTerms t = pair_terms(k);
+      for (std::uint32_t q = 0; q < n_row; ++q) {
+        const PairTerms t = pair_terms(q);
         drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
         // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
-        const std::uint32_t j3 = 3 * idx[k];
-        const double d_i = WN[j3] * t.dx + WN[j3 + 1] * t.dy + WN[j3 + 2] * t.dz - wd[idx[k]];
-        const double ratio = wd[idx[k]] / std::max(d_i, 1e-300);
-        const double wall_scale = 1.0 + (d_i > wd[idx[k]] / beta_max ? ratio : beta_max);
+        const double d_i = snx[q] * t.dx + sny[q] * t.dy + snz[q] * t.dz - sdepth[q];
+        const double ratio = sdepth[q] / std::max(d_i, 1e-300);
+        const double wall_scale = 1.0 + (d_i > sdepth[q] / beta_max ? ratio : beta_max);
         const double wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
         const double ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
         const double vol = t.mj / t.rej;
-        pair_w[k] = morris_pair_weight(vol_i, vol, t.F, t.r2, eta2, t.fj > 0, wall_scale);
+        pair_w[k0 + q] = morris_pair_weight(vol_i, vol, t.F, t.r2, eta2, t.fj > 0, wall_scale);
         gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
         gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
         gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
       }
     } else {
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
-      for (std::uint32_t k = k0; k < k1; ++k) {
-        const PairTerms t = pair_terms(k);
+      for (std::uint32_t q = 0; q < n_row; ++q) {
+        const PairTerms t = pair_terms(q);
         drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
       }
     }

@@ -27,6 +27,13 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 inline bool isfinite(const Vec3& a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
+// A 3-vector on 32 bytes of its own (the 4th double stays 0), so that one 256-bit load reads it whole: the
+// implicit solve's search direction, which its product reads through the neighbour list.
+struct alignas(32) Vec3Padded {
+  Vec3 v;
+  double pad = 0;
+};
+
 // Symmetric 3x3 tensor (strain rate, stress): xx, yy, zz, xy, xz, yz.
 struct Sym3 {
   double xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0;
