@@ -159,7 +159,7 @@ void ImplicitViscositySolver::ic_apply_team() {
 // NeighborList) it stops at the walls. x is padded: one 256-bit load per partner instead of three gather
 // elements (partner_loads.hpp).
 [[gnu::always_inline]] inline Vec3 ImplicitViscositySolver::product_row(const NeighborList& nl,
-                                                                       const std::vector<Vec3Padded>& x,
+                                                                       const HugeVector<Vec3Padded>& x,
                                                                        std::size_t i) const {
   return diag_[i] * x[i].v -
          detail::padded_row_sum(coef_.data(), nl.index.data(), nl.offset[i], nl.active_end(i), x.data());
@@ -271,7 +271,7 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
       const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
       const double ratio = wd[j] / std::max(d_i, 1e-300);
       const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
-      W[k] = morris_pair_weight(vol_i, ms[j] / re[j], F, r2, eta2, ff[j] > 0, wall_scale);
+      W[k] = morris_pair_weight(vol_i, ms[j] / re[j], F, r2, 1.0 / (r2 + eta2), ff[j] > 0, wall_scale);
     }
   };
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 256)

@@ -14,6 +14,7 @@
 // Where AVX-512 (AVX2 and FMA for the second) is not compiled in, plain loops do the same.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -27,8 +28,9 @@ namespace snowsph::detail {
 
 constexpr std::size_t kRecord = 8;  // doubles per record
 
-// The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 8, and out 64-byte
-// aligned with stride a multiple of 8, so each field's array is aligned too.
+// The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 8 (gather_records()
+// writes whole blocks of 8), and out 64-byte aligned with stride a multiple of 8, so each field's array is
+// aligned too.
 inline std::size_t scratch_stride(std::size_t max_row) { return (max_row + 7) / 8 * 8 + 8; }
 
 // out[c * stride + q] = rec[step * idx[q] + c] for q < n, c < 8 (step: doubles from one particle's record to
@@ -40,9 +42,11 @@ inline void gather_records(const double* rec, std::size_t step, const std::uint3
   // Lanes: after the loads v[l] = record of entry q + l. unpacklo/hi pair up entries (0,1), (2,3), ...
   // field by field; permutex2var and shuffle_f64x2 then bring each field's 8 entries into one register.
   const __m512i lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0), hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
-  for (; q + 8 <= n; q += 8) {
+  // The last block is a whole one too: its lanes past n repeat the row's last partner (stride leaves room
+  // for them, and no loop reads them), which costs less than copying the tail field by field.
+  for (; q < n; q += 8) {
     __m512d v[8];
-    for (int l = 0; l < 8; ++l) v[l] = _mm512_load_pd(rec + step * idx[q + l]);
+    for (std::size_t l = 0; l < 8; ++l) v[l] = _mm512_load_pd(rec + step * idx[std::min(q + l, n - 1)]);
     // (The zero-masking forms with every lane set are the plain instructions; GCC 12 warns about the
     // undefined source register of the unmasked intrinsics.)
     constexpr __mmask8 all = 0xFF;
@@ -64,11 +68,12 @@ inline void gather_records(const double* rec, std::size_t step, const std::uint3
     _mm512_store_pd(o + 6 * stride, _mm512_maskz_shuffle_f64x2(all, u2, u6, 0xEE));
     _mm512_store_pd(o + 7 * stride, _mm512_maskz_shuffle_f64x2(all, u3, u7, 0xEE));
   }
-#endif
+#else
   for (; q < n; ++q) {
     const double* r = rec + step * idx[q];
     for (std::size_t c = 0; c < kRecord; ++c) out[c * stride + q] = r[c];
   }
+#endif
 }
 
 // sum over k in [k0, k1) of c[k] x[idx[k]].v. Four partial sums (the FMA's latency), added at the end; the

@@ -93,10 +93,10 @@ void Simulation::evaluate(bool viscosity_needed) {
         a[6] = m[i]; a[7] = fluid_f_[i];
       }
       double* b = records_[2 * i + 1].v;
-      b[0] = r; b[1] = rho[i]; b[2] = p_rho2_[i];
+      b[0] = r; b[1] = rho[i]; b[2] = p_rho2_[i]; b[7] = m[i] / rho[i];
       if (all_records) {
         const Vec3 n_w = P_.wall_normal[i];
-        b[3] = n_w.x; b[4] = n_w.y; b[5] = n_w.z; b[6] = P_.wall_depth[i]; b[7] = 0.0;
+        b[3] = n_w.x; b[4] = n_w.y; b[5] = n_w.z; b[6] = P_.wall_depth[i];
       }
     }
   }

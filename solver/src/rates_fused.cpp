@@ -146,10 +146,11 @@ void Simulation::evaluate_fused(bool viscous) {
     const double* __restrict sny = S + 12 * st;
     const double* __restrict snz = S + 13 * st;
     const double* __restrict sdepth = S + 14 * st;
+    const double* __restrict svol_raw = S + 15 * st;
     const double rhoi = rs[i], pr2i = pr2[i];
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
-    struct PairTerms { double dx, dy, dz, r2, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
+    struct PairTerms { double dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
     const auto pair_terms = [&](std::uint32_t q) {
       PairTerms t;
       t.dx = axis_delta<Periodic>(xi, sx[q], L.x);
@@ -164,7 +165,8 @@ void Simulation::evaluate_fused(bool viscous) {
       t.drho = t.mj * (t.vx * t.gx + t.vy * t.gy + t.vz * t.gz);
       // Diffusion on fluid pairs only: psi_ij . grad W, psi = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2).
       const double drho_dyn = (srho[q] - rhoi) - rhoH_coef * (up.x * t.dx + up.y * t.dy + up.z * t.dz);
-      t.diffusion = -t.fj * drho_dyn * F * r2 / (r2 + eta2) * (t.mj / srho[q]);
+      t.inv_e = 1.0 / (r2 + eta2);
+      t.diffusion = -t.fj * drho_dyn * F * r2 * t.inv_e * svol_raw[q];  // svol_raw = m_j / rho_j
       const double vr = t.vx * t.dx + t.vy * t.dy + t.vz * t.dz;
       const double mu_av = h * vr / (r2 + av_eps);
       const double pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5 * (rhoi + t.rej));
@@ -189,7 +191,7 @@ void Simulation::evaluate_fused(bool viscous) {
         const double wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
         const double ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
         const double vol = t.mj / t.rej;
-        pair_w[k0 + q] = morris_pair_weight(vol_i, vol, t.F, t.r2, eta2, t.fj > 0, wall_scale);
+        pair_w[k0 + q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
         gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
         gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
         gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;

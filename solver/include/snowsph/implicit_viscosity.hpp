@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "snowsph/config.hpp"
+#include "snowsph/huge_pages.hpp"
 #include "snowsph/kernel.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
@@ -29,9 +30,11 @@ namespace snowsph {
 // of the diagonal, physics::no_slip_ratio). Symmetric to the last bit for fluid pairs (V_i V_j commutes). A
 // plain function of the pair, so that the rate pass (rates_fused.cpp) and the solver's own assembly share it
 // inside their vector loops.
-inline double morris_pair_weight(double vol_i, double vol_j, double F, double r2, double eta2, bool fluid_j,
-                                 double wall_scale) {
-  const double w = (vol_i * vol_j) * (-F * r2) / (r2 + eta2);
+// inv_r2_eta2 = 1 / (r^2 + eta^2), which the rate pass also needs for its density diffusion: one division
+// for both.
+inline double morris_pair_weight(double vol_i, double vol_j, double F, double r2, double inv_r2_eta2,
+                                 bool fluid_j, double wall_scale) {
+  const double w = (vol_i * vol_j) * (-F * r2) * inv_r2_eta2;
   return fluid_j ? w : -wall_scale * w;
 }
 
@@ -95,7 +98,7 @@ class ImplicitViscositySolver {
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
   // Called by every thread of solve()'s parallel region (implicit_viscosity.cpp says how they share the work).
-  Vec3 product_row(const NeighborList& nl, const std::vector<Vec3Padded>& x, std::size_t i) const;  // row i of A x
+  Vec3 product_row(const NeighborList& nl, const HugeVector<Vec3Padded>& x, std::size_t i) const;  // row i of A x
   void residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr);  // r_ = b_ - A x
   void precondition_team(const Particles& P, const NeighborList& nl);  // z_ = M^-1 r_, IC or SGS
   void preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr);  // z, p, r.z, r.r
@@ -109,7 +112,7 @@ class ImplicitViscositySolver {
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, q_;
   // The search direction, and a copy of the residual's x, on 32 B per particle for the product's loads.
-  std::vector<Vec3Padded> p_, x_padded_;
+  HugeVector<Vec3Padded> p_, x_padded_;
   struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
   std::vector<Partials> part_;
   std::unique_ptr<Factor> ic_;

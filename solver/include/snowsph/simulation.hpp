@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "snowsph/config.hpp"
+#include "snowsph/huge_pages.hpp"
 #include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/kernel.hpp"
 #include "snowsph/cell_scan.hpp"
@@ -156,11 +157,11 @@ class Simulation {
   std::vector<double> p_, drho_;
   std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
   // The fields the one-pass loop reads of a partner, two cache lines per particle (rates_fused.cpp,
-  // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag | rho_eff, rho, P/rho^2, wall normal, wall depth, 0.
+  // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag | rho_eff, rho, P/rho^2, wall normal, wall depth, m/rho.
   // Written by evaluate() for the particles taking part; the pair loops copy a row's worth at a time into
   // row_scratch_ (per thread, one stride of 8 fields per record) instead of gathering field by field.
   struct alignas(64) Line { double v[8]; };
-  std::vector<Line> records_;
+  HugeVector<Line> records_;
   std::int64_t records_build_ = -1;  // the list build when every record was last written
   std::vector<std::vector<Line>> row_scratch_;
   std::size_t scratch_stride_ = 0;
