@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <random>
+#include <vector>
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
@@ -17,6 +19,8 @@
 
 #include "bench.hpp"
 #include "cli.hpp"
+#include "snowsph/partner_loads.hpp"
+#include "snowsph/vec.hpp"
 
 namespace snowsph::cli::bench {
 
@@ -118,6 +122,103 @@ double all_threads(int threads, int reps, F f) {
   return best;
 }
 
+// What reading a partner's fields through a neighbour list costs, in ns per list entry on one thread: 8
+// double fields gathered field by field, against snowsph/partner_loads.hpp's record copy (then a loop over
+// consecutive memory); a 3-vector product c_k x_j by gathers, against the padded one. The list is synthetic
+// but shaped like the solver's on cell-sorted particles: 30,000 particles, 81 partners each, in 9 runs of 9
+// consecutive indices within 400 of the row's own. Best of 7 walks of the whole list.
+void partner_load_rates() {
+  constexpr std::uint32_t kN = 30000, kRuns = 9, kRun = 9;
+  std::mt19937 gen(1);
+  std::vector<std::uint32_t> off(kN + 1), idx;
+  for (std::uint32_t i = 0; i < kN; ++i) {
+    off[i] = static_cast<std::uint32_t>(idx.size());
+    for (std::uint32_t r = 0; r < kRuns; ++r) {
+      const std::int64_t s = std::clamp<std::int64_t>(std::int64_t{i} + std::int64_t(gen() % 800) - 400, 0, kN - kRun);
+      for (std::uint32_t q = 0; q < kRun; ++q) idx.push_back(static_cast<std::uint32_t>(s) + q);
+    }
+  }
+  off[kN] = static_cast<std::uint32_t>(idx.size());
+  std::vector<double> field[8], coef(idx.size());
+  struct alignas(64) Line { double v[8]; };
+  std::vector<Line> records(kN), scratch(detail::scratch_stride(kRuns * kRun));
+  std::vector<Vec3> x3(kN);
+  std::vector<Vec3Padded> x4(kN);
+  for (int c = 0; c < 8; ++c) {
+    field[c].resize(kN);
+    for (std::uint32_t j = 0; j < kN; ++j) records[j].v[c] = field[c][j] = 1e-3 * static_cast<double>(gen() % 1000);
+  }
+  for (double& w : coef) w = 1e-3 * static_cast<double>(gen() % 1000);
+  for (std::uint32_t j = 0; j < kN; ++j) x4[j].v = x3[j] = Vec3{field[0][j], field[1][j], field[2][j]};
+  const std::uint32_t* I = idx.data();
+  const std::uint32_t* O = off.data();
+  const double* C = coef.data();
+  double check = 0;
+  const auto best_ns = [&](auto walk) {
+    double best = 1e30;
+    for (int rep = 0; rep < 7; ++rep) {
+      const auto t0 = clk::now();
+      check += walk();
+      best = std::min(best, std::chrono::duration<double>(clk::now() - t0).count());
+    }
+    return 1e9 * best / static_cast<double>(idx.size());
+  };
+  emit("loads_gather8_ns", best_ns([&] {
+    const double *f0 = field[0].data(), *f1 = field[1].data(), *f2 = field[2].data(), *f3 = field[3].data(),
+                 *f4 = field[4].data(), *f5 = field[5].data(), *f6 = field[6].data(), *f7 = field[7].data();
+    double total = 0;
+    for (std::uint32_t i = 0; i < kN; ++i) {
+      double s = 0;
+#pragma omp simd reduction(+ : s)
+      for (std::uint32_t k = O[i]; k < O[i + 1]; ++k) {
+        const std::uint32_t j = I[k];
+        s += f0[j] * f1[j] + f2[j] * f3[j] + f4[j] * f5[j] + f6[j] * f7[j];
+      }
+      total += s;
+    }
+    return total;
+  }));
+  const std::size_t st = scratch.size();  // one field's stride: 8 fields fill scratch.size() lines
+  emit("loads_records8_ns", best_ns([&] {
+    double* S = scratch.data()->v;
+    double total = 0;
+    for (std::uint32_t i = 0; i < kN; ++i) {
+      const std::uint32_t n = O[i + 1] - O[i];
+      detail::gather_records(records.data()->v, detail::kRecord, I + O[i], n, S, st);
+      double s = 0;
+#pragma omp simd reduction(+ : s)
+      for (std::uint32_t q = 0; q < n; ++q)
+        s += S[q] * S[st + q] + S[2 * st + q] * S[3 * st + q] + S[4 * st + q] * S[5 * st + q] +
+             S[6 * st + q] * S[7 * st + q];
+      total += s;
+    }
+    return total;
+  }));
+  emit("loads_gather3_ns", best_ns([&] {
+    const double* X = &x3.data()->x;
+    double total = 0;
+    for (std::uint32_t i = 0; i < kN; ++i) {
+      double sx = 0, sy = 0, sz = 0;
+#pragma omp simd reduction(+ : sx, sy, sz)
+      for (std::uint32_t k = O[i]; k < O[i + 1]; ++k) {
+        const std::uint32_t j3 = 3 * I[k];
+        sx += C[k] * X[j3]; sy += C[k] * X[j3 + 1]; sz += C[k] * X[j3 + 2];
+      }
+      total += sx + sy + sz;
+    }
+    return total;
+  }));
+  emit("loads_padded3_ns", best_ns([&] {
+    double total = 0;
+    for (std::uint32_t i = 0; i < kN; ++i) {
+      const Vec3 s = detail::padded_row_sum(C, I, O[i], O[i + 1], x4.data());
+      total += s.x + s.y + s.z;
+    }
+    return total;
+  }));
+  if (check == 42.0) std::puts("");  // keeps the walks alive
+}
+
 }  // namespace
 
 int child_floor(const std::vector<std::string>& args) {
@@ -146,6 +247,7 @@ int child_floor(const std::vector<std::string>& args) {
   const long iters = 20'000'000;  // about 0.1 s per thread at 100 GFLOP/s
   emit("fma_vector_flops", all_threads(threads, 5, [&] { return fma_vector_rate(iters); }));
   emit("fma_scalar_flops", all_threads(threads, 5, [&] { return fma_scalar_rate(iters / 4); }));
+  if (threads == 1) partner_load_rates();
   return 0;
 }
 

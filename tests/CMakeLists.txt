@@ -22,8 +22,6 @@ add_executable(test_solver
   solver/test_partner_loads.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
-# test_partner_loads.cpp tests an internal header of the solver's (solver/src/partner_loads.hpp).
-target_include_directories(test_solver PRIVATE ${PROJECT_SOURCE_DIR}/solver/src)
 # test_snapshots.cpp reopens snapshots.h5 with the HDF5 C API.
 target_link_libraries(test_solver PRIVATE PkgConfig::SNOWSPH_HDF5)
 target_compile_definitions(test_solver PRIVATE SNOWSPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

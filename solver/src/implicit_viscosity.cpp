@@ -15,7 +15,7 @@
 #include <omp.h>
 
 #include "snowsph/physics.hpp"
-#include "partner_loads.hpp"
+#include "snowsph/partner_loads.hpp"
 
 namespace snowsph {
 

@@ -7,9 +7,10 @@
 // instead of two saves the second distance, kernel gradient and gather of each pair; and the loops below are
 // written branch-free (selects, not ifs) over plain arrays so that `omp simd` turns them into AVX-512 code
 // (8 pairs at a time). The partners' fields are first copied, a row at a time, from their records into
-// consecutive arrays (partner_loads.hpp): gathering them field by field cost more than the arithmetic. The sums are reordered by the vector lanes, so results differ from the
-// two-pass loop at rounding level only; they still do not depend on the thread count (each particle's sum
-// is one thread's, in list order within the lanes).
+// consecutive arrays (partner_loads.hpp): gathering them field by field cost more than the arithmetic. The
+// sums are reordered by the vector lanes, so results differ from the two-pass loop at rounding level only;
+// they still do not depend on the thread count (each particle's sum is one thread's, in list order within
+// the lanes).
 //
 // Equations (Abdelrazek, Kimura & Shimizu 2014): continuity eq 24, momentum eq 25 with Monaghan's artificial
 // viscosity eq 31-34, the velocity gradient eq 26-28 with Morris et al.'s (1997) no-slip wall velocity;
@@ -23,7 +24,7 @@
 #include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/physics.hpp"
 #include "snowsph/simulation.hpp"
-#include "partner_loads.hpp"
+#include "snowsph/partner_loads.hpp"
 
 namespace snowsph {
 

@@ -1,4 +1,4 @@
-// The partner loaders of solver/src/partner_loads.hpp against the direct loops they replace: every row length
+// The partner loaders of snowsph/partner_loads.hpp against the direct loops they replace: every row length
 // around the vector width (0 to 19 entries), partners in any order and repeated, records at any index.
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "partner_loads.hpp"
+#include "snowsph/partner_loads.hpp"
 
 namespace snowsph {
 namespace {
