@@ -151,7 +151,9 @@ void Simulation::evaluate_fused(bool viscous) {
     const double rhoi = rs[i], pr2i = pr2[i];
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
-    struct PairTerms { double dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az; };
+    struct PairTerms {
+      double dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az;
+    };
     const auto pair_terms = [&](std::uint32_t q) {
       PairTerms t;
       t.dx = axis_delta<Periodic>(xi, sx[q], L.x);
