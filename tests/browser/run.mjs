@@ -6,7 +6,8 @@
 //   node tests/browser/run.mjs --url http://127.0.0.1:8080 --shots /tmp/shots   (an already running service)
 //
 // Options: --scenes DIR (presets), --case NAME (default kato-a, else dambreak-2d when there are no Kato presets),
-// --end-time S (the short run, default 0.05), --keep-data (keep the temp data dir), --chromium PATH.
+// --end-time S (the short run, default 0.2: long enough for several 1-s polls of the page while it runs),
+// --keep-data (keep the temp data dir), --chromium PATH.
 // Exit 0 pass, 1 fail, 77 skipped (no chromium or no playwright-core: run `make test`, which installs both).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
@@ -126,7 +127,9 @@ async function main() {
   await page.screenshot({ path: path.join(SHOTS, 'invalid-value.png') });
 
   // ---- 3. a short preview run from the form: progress advances and reaches done
-  const shortEnd = args['end-time'] ?? '0.05';
+  // Long enough that the page's 1-s polls see the run in progress: at 0.05 s the preview ran in 2.2 s after
+  // session 9's speed-up, and the page saw only 0 % and 100 %.
+  const shortEnd = args['end-time'] ?? '0.2';
   await tanPhi.fill('');
   await endTime.fill(shortEnd);
   await page.click('#submit-btn');
