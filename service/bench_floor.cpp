@@ -140,8 +140,7 @@ void partner_load_rates() {
   }
   off[kN] = static_cast<std::uint32_t>(idx.size());
   std::vector<double> field[8], coef(idx.size());
-  struct alignas(64) Line { double v[8]; };
-  std::vector<Line> records(kN), scratch(detail::scratch_stride(kRuns * kRun));
+  std::vector<detail::Record> records(kN), scratch(detail::scratch_stride(kRuns * kRun));
   std::vector<Vec3> x3(kN);
   std::vector<Vec3Padded> x4(kN);
   for (int c = 0; c < 8; ++c) {

@@ -24,7 +24,6 @@
 #include "snowsph/implicit_viscosity.hpp"
 #include "snowsph/physics.hpp"
 #include "snowsph/simulation.hpp"
-#include "snowsph/partner_loads.hpp"
 
 namespace snowsph {
 
@@ -56,7 +55,8 @@ void Simulation::evaluate_fused(bool viscous) {
       for (const std::uint32_t i : active_) longest = std::max<std::size_t>(longest, off[i + 1] - off[i]);
     scratch_stride_ = detail::scratch_stride(longest);
     row_scratch_.resize(static_cast<std::size_t>(threads_));
-    for (auto& buf : row_scratch_) buf.resize(2 * scratch_stride_);  // 16 fields of stride doubles, 8 per Line
+    // 16 fields of stride doubles, 8 per Record
+    for (auto& buf : row_scratch_) buf.resize(2 * scratch_stride_);
     scratch_build_ = list_builds_;
   }
   const std::size_t st = scratch_stride_;

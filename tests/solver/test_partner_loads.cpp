@@ -11,12 +11,10 @@
 namespace snowsph {
 namespace {
 
-struct alignas(64) Line { double v[8]; };
-
 TEST(PartnerLoads, RecordsCopiedFieldByFieldForAnyRowLength) {
   constexpr std::size_t kParticles = 57;
   // Two records per particle, as the Simulation keeps them; every value distinct.
-  std::vector<Line> rec(2 * kParticles);
+  std::vector<detail::Record> rec(2 * kParticles);
   for (std::size_t j = 0; j < rec.size(); ++j)
     for (int c = 0; c < 8; ++c) rec[j].v[c] = 1000.0 * static_cast<double>(j) + c + 0.25;
   std::mt19937 gen(7);
@@ -28,7 +26,7 @@ TEST(PartnerLoads, RecordsCopiedFieldByFieldForAnyRowLength) {
     ASSERT_GE(stride, n);
     ASSERT_EQ(stride % 8, 0u);
     for (int second = 0; second < 2; ++second) {
-      std::vector<Line> out(stride);  // 8 fields of stride doubles, 64-byte aligned
+      std::vector<detail::Record> out(stride);  // 8 fields of stride doubles, 64-byte aligned
       double* o = out.data()->v;
       detail::gather_records(rec.data()->v + 8 * second, 16, idx.data(), n, o, stride);
       for (std::size_t q = 0; q < n; ++q)

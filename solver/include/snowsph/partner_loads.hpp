@@ -28,6 +28,9 @@ namespace snowsph::detail {
 
 constexpr std::size_t kRecord = 8;  // doubles per record
 
+// One record: a cache line of its own (gather_records() loads it with an aligned 64-byte load).
+struct alignas(64) Record { double v[kRecord]; };
+
 // The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 8 (gather_records()
 // writes whole blocks of 8), and out 64-byte aligned with stride a multiple of 8, so each field's array is
 // aligned too.

@@ -10,6 +10,7 @@
 #include "snowsph/config.hpp"
 #include "snowsph/huge_pages.hpp"
 #include "snowsph/implicit_viscosity.hpp"
+#include "snowsph/partner_loads.hpp"
 #include "snowsph/kernel.hpp"
 #include "snowsph/cell_scan.hpp"
 #include "snowsph/neighbor_search.hpp"
@@ -160,10 +161,9 @@ class Simulation {
   // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag | rho_eff, rho, P/rho^2, wall normal, wall depth, m/rho.
   // Written by evaluate() for the particles taking part; the pair loops copy a row's worth at a time into
   // row_scratch_ (per thread, one stride of 8 fields per record) instead of gathering field by field.
-  struct alignas(64) Line { double v[8]; };
-  HugeVector<Line> records_;
+  HugeVector<detail::Record> records_;
   std::int64_t records_build_ = -1;  // the list build when every record was last written
-  std::vector<std::vector<Line>> row_scratch_;
+  std::vector<std::vector<detail::Record>> row_scratch_;
   std::size_t scratch_stride_ = 0;
   std::int64_t scratch_build_ = -1;
   std::vector<Vec3> acc_;

@@ -28,7 +28,7 @@ inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 inline bool isfinite(const Vec3& a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
 // A 3-vector on 32 bytes of its own (the 4th double stays 0), so that one 256-bit load reads it whole: the
-// implicit solve's search direction, which its product reads through the neighbour list.
+// implicit solve's vectors that its product reads through the neighbour list.
 struct alignas(32) Vec3Padded {
   Vec3 v;
   double pad = 0;
