@@ -257,9 +257,9 @@ int cmd_bench(const std::vector<std::string>& args) {
       std::printf("%3d %14.1f %14.1f %16.1f %16.1f %5.2f\n", t, get(f, "triad_best_Bps") / 1e9, get(f, "triad_median_Bps") / 1e9,
                   get(f, "fma_vector_flops") / 1e9, get(f, "fma_scalar_flops") / 1e9, get(f, "load"));
     }
-    std::printf("partner loads, 1 thread, ns per list entry (snowsph/partner_loads.hpp): 8 fields by gathers %.2f,\n"
-                "by record copy %.2f; 3-vector product by gathers %.2f, padded %.2f\n",
-                get(floor[0], "loads_gather8_ns"), get(floor[0], "loads_records8_ns"), get(floor[0], "loads_gather3_ns"),
+    std::printf("partner loads, 1 thread, ns per list entry (snowsph/partner_loads.hpp): 16 float fields by gathers\n"
+                "%.2f, by record copy %.2f; 3-vector product by gathers %.2f, padded %.2f\n",
+                get(floor[0], "loads_gather16f_ns"), get(floor[0], "loads_records16f_ns"), get(floor[0], "loads_gather3_ns"),
                 get(floor[0], "loads_padded3_ns"));
   }
   double steps_per_build = 0;

@@ -122,13 +122,14 @@ double all_threads(int threads, int reps, F f) {
   return best;
 }
 
-// What reading a partner's fields through a neighbour list costs, in ns per list entry on one thread: 8
-// double fields gathered field by field, against snowsph/partner_loads.hpp's record copy (then a loop over
-// consecutive memory); a 3-vector product c_k x_j by gathers, against the padded one. The list is synthetic
-// but shaped like the solver's on cell-sorted particles: 30,000 particles, 81 partners each, in 9 runs of 9
-// consecutive indices within 400 of the row's own. Best of 7 walks of the whole list.
+// What reading a partner's fields through a neighbour list costs, in ns per list entry on one thread: the 16
+// float fields the rate pass reads, gathered field by field, against snowsph/partner_loads.hpp's record copy
+// (then a loop over consecutive memory); a 3-vector product c_k x_j by gathers, against the padded one. The
+// list is synthetic but shaped like the solver's on cell-sorted particles: 30,000 particles, 81 partners
+// each, in 9 runs of 9 consecutive indices within 400 of the row's own. Best of 7 walks of the whole list.
 void partner_load_rates() {
   constexpr std::uint32_t kN = 30000, kRuns = 9, kRun = 9;
+  constexpr std::size_t kF = detail::kRecord;
   std::mt19937 gen(1);
   std::vector<std::uint32_t> off(kN + 1), idx;
   for (std::uint32_t i = 0; i < kN; ++i) {
@@ -139,19 +140,21 @@ void partner_load_rates() {
     }
   }
   off[kN] = static_cast<std::uint32_t>(idx.size());
-  std::vector<double> field[8], coef(idx.size());
-  std::vector<detail::Record> records(kN), scratch(detail::scratch_stride(kRuns * kRun));
+  std::vector<float> field[kF];
+  std::vector<float> coef(idx.size());  // float, as the solver's coefficients
+  const std::size_t st = detail::scratch_stride(kRuns * kRun);
+  std::vector<detail::Record> records(kN), scratch(st);  // scratch: 16 fields of st floats
   std::vector<Vec3> x3(kN);
   std::vector<Vec3Padded> x4(kN);
-  for (int c = 0; c < 8; ++c) {
+  for (std::size_t c = 0; c < kF; ++c) {
     field[c].resize(kN);
-    for (std::uint32_t j = 0; j < kN; ++j) records[j].v[c] = field[c][j] = 1e-3 * static_cast<double>(gen() % 1000);
+    for (std::uint32_t j = 0; j < kN; ++j) records[j].v[c] = field[c][j] = 1e-3f * static_cast<float>(gen() % 1000);
   }
-  for (double& w : coef) w = 1e-3 * static_cast<double>(gen() % 1000);
+  for (float& w : coef) w = 1e-3f * static_cast<float>(gen() % 1000);
   for (std::uint32_t j = 0; j < kN; ++j) x4[j].v = x3[j] = Vec3{field[0][j], field[1][j], field[2][j]};
   const std::uint32_t* I = idx.data();
   const std::uint32_t* O = off.data();
-  const double* C = coef.data();
+  const float* C = coef.data();
   double check = 0;
   const auto best_ns = [&](auto walk) {
     double best = 1e30;
@@ -162,33 +165,36 @@ void partner_load_rates() {
     }
     return 1e9 * best / static_cast<double>(idx.size());
   };
-  emit("loads_gather8_ns", best_ns([&] {
-    const double *f0 = field[0].data(), *f1 = field[1].data(), *f2 = field[2].data(), *f3 = field[3].data(),
-                 *f4 = field[4].data(), *f5 = field[5].data(), *f6 = field[6].data(), *f7 = field[7].data();
+  // The same sum of 8 products of field pairs in both walks.
+  emit("loads_gather16f_ns", best_ns([&] {
+    const float* f[kF];
+    for (std::size_t c = 0; c < kF; ++c) f[c] = field[c].data();
     double total = 0;
     for (std::uint32_t i = 0; i < kN; ++i) {
-      double s = 0;
+      float s = 0;
 #pragma omp simd reduction(+ : s)
       for (std::uint32_t k = O[i]; k < O[i + 1]; ++k) {
         const std::uint32_t j = I[k];
-        s += f0[j] * f1[j] + f2[j] * f3[j] + f4[j] * f5[j] + f6[j] * f7[j];
+        s += f[0][j] * f[1][j] + f[2][j] * f[3][j] + f[4][j] * f[5][j] + f[6][j] * f[7][j] + f[8][j] * f[9][j] +
+             f[10][j] * f[11][j] + f[12][j] * f[13][j] + f[14][j] * f[15][j];
       }
       total += s;
     }
     return total;
   }));
-  const std::size_t st = scratch.size();  // one field's stride: 8 fields fill scratch.size() lines
-  emit("loads_records8_ns", best_ns([&] {
-    double* S = scratch.data()->v;
+  emit("loads_records16f_ns", best_ns([&] {
+    float* S = scratch.data()->v;
     double total = 0;
     for (std::uint32_t i = 0; i < kN; ++i) {
       const std::uint32_t n = O[i + 1] - O[i];
-      detail::gather_records(records.data()->v, detail::kRecord, I + O[i], n, S, st);
-      double s = 0;
+      detail::gather_records(records.data(), I + O[i], n, S, st);
+      float s = 0;
 #pragma omp simd reduction(+ : s)
-      for (std::uint32_t q = 0; q < n; ++q)
-        s += S[q] * S[st + q] + S[2 * st + q] * S[3 * st + q] + S[4 * st + q] * S[5 * st + q] +
-             S[6 * st + q] * S[7 * st + q];
+      for (std::uint32_t q = 0; q < n; ++q) {
+        float t = 0;
+        for (std::size_t c = 0; c < kF; c += 2) t += S[c * st + q] * S[(c + 1) * st + q];
+        s += t;
+      }
       total += s;
     }
     return total;

@@ -234,7 +234,7 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
                                           const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
                                           const std::vector<double>& rho_eff,
                                           const std::vector<std::uint32_t>& fluid, int threads,
-                                          std::vector<double>& w) {
+                                          std::vector<float>& w) {
   const std::size_t n = P.size(), nf = fluid.size();
   w.resize(nl.index.size());
   fluid_f_.resize(n);
@@ -245,7 +245,7 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
   const double* wd = P.wall_depth.data(); const double* ms = P.mass.data(); const double* ff = fluid_f_.data();
   const double* re = rho_eff.data();
   const std::uint32_t* idx = nl.index.data();
-  double* W = w.data();
+  float* W = w.data();
   const Vec3 L = search.periods();
   const bool periodic = search.any_periodic();
   const double h = kernel.h(), eta2 = 0.01 * h * h;
@@ -271,7 +271,7 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
       const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
       const double ratio = wd[j] / std::max(d_i, 1e-300);
       const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
-      W[k] = morris_pair_weight(vol_i, ms[j] / re[j], F, r2, 1.0 / (r2 + eta2), ff[j] > 0, wall_scale);
+      W[k] = static_cast<float>(morris_pair_weight(vol_i, ms[j] / re[j], F, r2, 1.0 / (r2 + eta2), ff[j] > 0, wall_scale));
     }
   };
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
@@ -287,7 +287,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
                                                  double dt, double tol, int max_iter, int threads,
                                                  const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,
                                                  std::uint64_t numbering, const std::vector<Vec3>* guess,
-                                                 const std::vector<double>* weights) {
+                                                 const std::vector<float>* weights) {
   // Every vector is indexed by particle, but only fluid entries are touched (walls hold no unknowns), so
   // the work is proportional to the fluid however many boundary particles there are.
   const std::size_t n = P.size(), nf = fluid.size();
@@ -308,10 +308,10 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // diagonal m_i + sum_j |c_ij|; the right-hand side b = M v. A wall entry's coefficient is never used off
   // the diagonal (x_j = 0 there in product_row()).
   double scale2 = 0;
-  const double* W = weights->data();
+  const float* W = weights->data();
   const double* mus = mu.data();
   const std::uint32_t* idx = nl.index.data();
-  double* coef = coef_.data();
+  float* coef = coef_.data();
 #pragma omp parallel num_threads(threads)
   {
   // The wall entries of the product's vectors are read as zero by a product over a list without a split (a
@@ -330,9 +330,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
       const double w = W[k];
       const double mu_j = w > 0 ? mus[idx[k]] : mui;
-      const double c = dt * (mui + mu_j) * std::abs(w);
+      const float c = static_cast<float>(dt * (mui + mu_j) * std::abs(w));
       coef[k] = c;
-      d += c;
+      d += c;  // the rounded coefficient: the row sums to m_i as the product applies it
     }
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];

@@ -73,11 +73,12 @@ void Simulation::evaluate(bool viscosity_needed) {
 
   const std::size_t na = active_.size();
   const bool fused = !viscous || implicit;
-  // Walls never move, so their first record (position, velocity, mass, flag), and everyone's constants (wall
-  // normal and depth), are written only when the numbering or the set of particles taking part may have
-  // changed (a list build).
-  const bool all_records = records_.size() != 2 * n || records_build_ != list_builds_;
-  if (fused) { records_.resize(2 * n); records_build_ = list_builds_; }
+  // Walls never move, so their position, velocity, mass and flag, and everyone's constants (wall normal and
+  // depth), are written only when the numbering or the set of particles taking part may have changed (a
+  // list build). The records are float (partner_loads.hpp); the density as its departure from rho0, whose
+  // differences the diffusion takes (float keeps 7 digits of the departure, not of rho).
+  const bool all_records = records_.size() != n || records_build_ != list_builds_;
+  if (fused) { records_.resize(n); records_build_ = list_builds_; }
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
@@ -87,16 +88,18 @@ void Simulation::evaluate(bool viscosity_needed) {
     rho_eff_[i] = r;
     p_rho2_[i] = p_[i] / (r * r);
     if (fused) {
+      float* f = records_[i].v;
       if (all_records || P_.is_fluid(i)) {
-        double* a = records_[2 * i].v;
-        a[0] = x[i].x; a[1] = x[i].y; a[2] = x[i].z; a[3] = v[i].x; a[4] = v[i].y; a[5] = v[i].z;
-        a[6] = m[i]; a[7] = fluid_f_[i];
+        f[0] = static_cast<float>(x[i].x); f[1] = static_cast<float>(x[i].y); f[2] = static_cast<float>(x[i].z);
+        f[3] = static_cast<float>(v[i].x); f[4] = static_cast<float>(v[i].y); f[5] = static_cast<float>(v[i].z);
+        f[6] = static_cast<float>(m[i]); f[7] = static_cast<float>(fluid_f_[i]);
       }
-      double* b = records_[2 * i + 1].v;
-      b[0] = r; b[1] = rho[i]; b[2] = p_rho2_[i]; b[7] = m[i] / rho[i];
+      f[8] = static_cast<float>(r); f[9] = static_cast<float>(rho[i] - rho0);
+      f[10] = static_cast<float>(p_rho2_[i]); f[15] = static_cast<float>(m[i] / rho[i]);
       if (all_records) {
         const Vec3 n_w = P_.wall_normal[i];
-        b[3] = n_w.x; b[4] = n_w.y; b[5] = n_w.z; b[6] = P_.wall_depth[i];
+        f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);
+        f[14] = static_cast<float>(P_.wall_depth[i]);
       }
     }
   }

@@ -334,7 +334,7 @@ bool Simulation::viscous_step(double dt) {
   const auto fresh = [&] { return pair_w_build_ == list_builds_ && pair_w_.size() == nl_.index.size(); };
   if (outer > 1 || !fresh()) update_neighbors(false);
   PhaseClock timer{phase_.viscous};
-  const std::vector<double>* weights = fresh() ? &pair_w_ : nullptr;
+  const std::vector<float>* weights = fresh() ? &pair_w_ : nullptr;
   const std::size_t na = active_.size();
   // The fluid's velocities only (walls do not move; on the flume most particles are walls).
   const std::size_t nf = fluid_idx_.size();

@@ -87,7 +87,10 @@ TEST(CellScan, PeriodicAxesUseTheMinimumImage) {
 
 TEST(CellScan, SimulationMatchesTheVerletListAndTheThreadCount) {
   // The 3-D dam break, 40 steps: the scan sees the same pairs as the list (plus ones where the kernel is
-  // exactly zero), so the two differ only in the order of the sums (rounding).
+  // exactly zero), so the two differ only in the order of the sums (rounding). The pair loops run in float
+  // (rates_fused.cpp): a float rounding of the acceleration, about 1e-7 of the pressure terms' sum (some
+  // 1e-4 m/s^2), over 40 steps of 1e-4 s moves a particle by about 1e-9 m at most (measured: 1.2e-10 m).
+  // A particle near a cell face may then take another slot in the cell order: compared by id.
   Scene s = test::load_scene("dambreak-3d.json", {{"resolution", {{"dx", 0.02}}}});
   SolverConfig scan_cfg = s.solver;
   scan_cfg.neighbors = NeighborStorage::CellScan;
@@ -98,18 +101,20 @@ TEST(CellScan, SimulationMatchesTheVerletListAndTheThreadCount) {
   EXPECT_EQ(one.mean_neighbors(), list.mean_neighbors());
   ASSERT_EQ(one.particles().size(), list.particles().size());
   double dx = 0, drho = 0, speed = 0;
+  std::vector<std::size_t> slot_of(one.particles().size());  // the list run's slot of each id
+  for (std::size_t i = 0; i < list.particles().size(); ++i) slot_of[list.particles().id[i]] = i;
   for (std::size_t i = 0; i < one.particles().size(); ++i) {
-    ASSERT_EQ(one.particles().id[i], list.particles().id[i]);
-    const Vec3 d = one.particles().x[i] - list.particles().x[i];
+    const std::size_t l = slot_of[one.particles().id[i]];
+    const Vec3 d = one.particles().x[i] - list.particles().x[l];
     dx = std::max(dx, std::sqrt(dot(d, d)));
-    drho = std::max(drho, std::abs(one.particles().rho[i] - list.particles().rho[i]));
-    speed = std::max(speed, norm(list.particles().v[i]));
+    drho = std::max(drho, std::abs(one.particles().rho[i] - list.particles().rho[l]));
+    speed = std::max(speed, norm(list.particles().v[l]));
     // Each particle's partners come in slot order and its sum is one thread's: bit for bit.
     ASSERT_EQ(one.particles().x[i].z, two.particles().x[i].z);
     ASSERT_EQ(one.particles().rho[i], two.particles().rho[i]);
   }
   EXPECT_GT(speed, 0.01);  // the water moves
-  EXPECT_LT(dx, 1e-12);
+  EXPECT_LT(dx, 1e-9);
   EXPECT_LT(drho, 1e-9 * s.solver.rho0);
 }
 

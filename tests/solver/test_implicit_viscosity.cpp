@@ -225,7 +225,7 @@ TEST(ImplicitViscosity, InitialGuessSavesIterationsNotAccuracy) {
 TEST(ImplicitViscosity, PairWeightsAreSymmetricAndGiveTheSolveItself) {
   Problem pb(cube());
   ImplicitViscositySolver jac(Preconditioner::Jacobi);
-  std::vector<double> w;
+  std::vector<float> w;
   jac.pair_weights(pb.P, pb.nl, pb.search, pb.kernel, pb.rho, pb.fluid, 2, w);
   ASSERT_EQ(w.size(), pb.nl.index.size());
   const double r2max = 4.0 * pb.kernel.h() * pb.kernel.h();

@@ -1,5 +1,6 @@
 // The partner loaders of snowsph/partner_loads.hpp against the direct loops they replace: every row length
-// around the vector width (0 to 19 entries), partners in any order and repeated, records at any index.
+// around the vector widths (0 to 39 entries for the records, 0 to 19 for the sums), partners in any order
+// and repeated, records at any index.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -13,26 +14,24 @@ namespace {
 
 TEST(PartnerLoads, RecordsCopiedFieldByFieldForAnyRowLength) {
   constexpr std::size_t kParticles = 57;
-  // Two records per particle, as the Simulation keeps them; every value distinct.
-  std::vector<detail::Record> rec(2 * kParticles);
+  // One record per particle, as the Simulation keeps them; every value distinct (and exact in float).
+  std::vector<detail::Record> rec(kParticles);
   for (std::size_t j = 0; j < rec.size(); ++j)
-    for (int c = 0; c < 8; ++c) rec[j].v[c] = 1000.0 * static_cast<double>(j) + c + 0.25;
+    for (std::size_t c = 0; c < detail::kRecord; ++c) rec[j].v[c] = 100.0f * static_cast<float>(j) + c + 0.25f;
   std::mt19937 gen(7);
   std::uniform_int_distribution<std::uint32_t> pick(0, kParticles - 1);
-  for (std::size_t n = 0; n < 20; ++n) {
+  for (std::size_t n = 0; n < 40; ++n) {
     std::vector<std::uint32_t> idx(n);
     for (auto& j : idx) j = pick(gen);
     const std::size_t stride = detail::scratch_stride(n);
     ASSERT_GE(stride, n);
-    ASSERT_EQ(stride % 8, 0u);
-    for (int second = 0; second < 2; ++second) {
-      std::vector<detail::Record> out(stride);  // 8 fields of stride doubles, 64-byte aligned
-      double* o = out.data()->v;
-      detail::gather_records(rec.data()->v + 8 * second, 16, idx.data(), n, o, stride);
-      for (std::size_t q = 0; q < n; ++q)
-        for (int c = 0; c < 8; ++c)
-          ASSERT_EQ(o[c * stride + q], rec[2 * idx[q] + second].v[c]) << "n " << n << " q " << q << " c " << c;
-    }
+    ASSERT_EQ(stride % 16, 0u);
+    std::vector<detail::Record> out(stride);  // 16 fields of stride floats, 64-byte aligned
+    float* o = out.data()->v;
+    detail::gather_records(rec.data(), idx.data(), n, o, stride);
+    for (std::size_t q = 0; q < n; ++q)
+      for (std::size_t c = 0; c < detail::kRecord; ++c)
+        ASSERT_EQ(o[c * stride + q], rec[idx[q]].v[c]) << "n " << n << " q " << q << " c " << c;
   }
 }
 
@@ -46,14 +45,14 @@ TEST(PartnerLoads, PaddedRowSumIsTheDirectSumForAnyRowLength) {
   for (std::uint32_t n = 0; n < 20; ++n) {
     // A row inside a longer list: entries [3, 3 + n).
     std::vector<std::uint32_t> idx(n + 6);
-    std::vector<double> c(n + 6);
+    std::vector<float> c(n + 6);
     for (auto& j : idx) j = pick(gen);
-    for (auto& w : c) w = val(gen);
+    for (auto& w : c) w = static_cast<float>(val(gen));
     Vec3 direct;
     double scale = 0;
     for (std::uint32_t k = 3; k < 3 + n; ++k) {
-      direct += c[k] * x[idx[k]].v;
-      scale += std::abs(c[k]) * norm(x[idx[k]].v);
+      direct += double{c[k]} * x[idx[k]].v;
+      scale += std::abs(double{c[k]}) * norm(x[idx[k]].v);
     }
     const Vec3 s = detail::padded_row_sum(c.data(), idx.data(), 3, 3 + n, x.data());
     // The four partial sums reorder the additions: equal to rounding.

@@ -32,9 +32,10 @@ namespace snowsph {
 // inside their vector loops.
 // inv_r2_eta2 = 1 / (r^2 + eta^2), which the rate pass also needs for its density diffusion: one division
 // for both.
-inline double morris_pair_weight(double vol_i, double vol_j, double F, double r2, double inv_r2_eta2,
-                                 bool fluid_j, double wall_scale) {
-  const double w = (vol_i * vol_j) * (-F * r2) * inv_r2_eta2;
+// T: double in the solver's own assembly, float in the rate pass.
+template <class T>
+inline T morris_pair_weight(T vol_i, T vol_j, T F, T r2, T inv_r2_eta2, bool fluid_j, T wall_scale) {
+  const T w = (vol_i * vol_j) * (-F * r2) * inv_r2_eta2;
   return fluid_j ? w : -wall_scale * w;
 }
 
@@ -88,12 +89,12 @@ class ImplicitViscositySolver {
                           const std::vector<double>& rho_eff, double dt, double tol, int max_iter, int threads,
                           const std::vector<std::uint32_t>& fluid, std::vector<Vec3>& v,  // fluid: their indices
                           std::uint64_t numbering = 0, const std::vector<Vec3>* guess = nullptr,
-                          const std::vector<double>* weights = nullptr);
+                          const std::vector<float>* weights = nullptr);
   // morris_pair_weight() for every entry of the fluid rows of nl at positions P.x, into w (sized to the list;
   // the walls' rows are not written).
   void pair_weights(const Particles& P, const NeighborList& nl, const NeighborhoodSearch& search,
                     const CubicSplineKernel& kernel, const std::vector<double>& rho_eff,
-                    const std::vector<std::uint32_t>& fluid, int threads, std::vector<double>& w);
+                    const std::vector<std::uint32_t>& fluid, int threads, std::vector<float>& w);
 
  private:
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
@@ -107,8 +108,13 @@ class ImplicitViscositySolver {
   Preconditioner pc_;
   int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
-  std::vector<double> coef_, diag_;
-  std::vector<double> w_;        // the pair weights when the caller gives none
+  // The pair coefficients are stored in float: the products stream them (with the index) from memory, and a
+  // relative rounding of 6e-8 in the matrix is far below any solve tolerance. Rounded once, the same float is
+  // in both rows of a fluid pair (the matrix stays symmetric) and in the diagonal's sum (its rows still sum
+  // to m_i exactly in the double arithmetic of the product).
+  std::vector<float> coef_;
+  std::vector<double> diag_;
+  std::vector<float> w_;         // the pair weights when the caller gives none
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, q_;
   // The search direction, and a copy of the residual's x, on 32 B per particle for the product's loads.

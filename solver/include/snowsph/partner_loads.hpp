@@ -1,15 +1,16 @@
 // Reading the partners of a neighbour row without gather instructions.
 //
-// Why: the pair loops of rates_fused.cpp read up to 15 fields of each partner j = list[k], and the implicit
+// Why: the pair loops of rates_fused.cpp read 16 fields of each partner j = list[k], and the implicit
 // solve's product reads 3. Read through the index, each field is one element of a gather instruction, and
 // on this machine (AMD Zen 5) a gather costs about 0.35 ns per element whatever the element's type
 // (docs/performance.md, session 9, microbenchmarks: 2.75 ns per list entry for 8 double fields by gathers,
-// 1.10 ns through gather_records(); 1.7 ns per entry for a 3-vector product by gathers, 0.64 ns by
+// 1.10 ns by a record copy; 1.7 ns per entry for a 3-vector product by gathers, 0.64 ns by
 // padded_row_sum()). Both functions below load a partner's fields as one contiguous block instead:
-// - gather_records(): each particle keeps the fields its partners read in records of 8 doubles (one cache
-//   line); a row's records are copied into a structure of arrays by one 64-byte load per record and an
-//   8 x 8 transpose in registers. The pair loops then read consecutive memory, which the compiler vectorises
-//   with plain loads.
+// - gather_records(): each particle keeps the fields its partners read in one record of 16 floats (one
+//   cache line); a row's records are copied into a structure of arrays by one 64-byte load per record and a
+//   16 x 16 transpose in registers. The pair loops then read consecutive memory, which the compiler
+//   vectorises with plain loads. (Session 9 kept two records of 8 doubles; float halves the lines a row
+//   loads, and the pair loops run 16 lanes wide: session 10.)
 // - padded_row_sum(): the 3-vectors are kept on 32 bytes each; one 256-bit load and one FMA per entry.
 // Where AVX-512 (AVX2 and FMA for the second) is not compiled in, plain loops do the same.
 #pragma once
@@ -26,75 +27,84 @@
 
 namespace snowsph::detail {
 
-constexpr std::size_t kRecord = 8;  // doubles per record
+constexpr std::size_t kRecord = 16;  // floats per record
 
 // One record: a cache line of its own (gather_records() loads it with an aligned 64-byte load).
-struct alignas(64) Record { double v[kRecord]; };
+struct alignas(64) Record { float v[kRecord]; };
 
-// The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 8 (gather_records()
-// writes whole blocks of 8), and out 64-byte aligned with stride a multiple of 8, so each field's array is
+// The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 16 (gather_records()
+// writes whole blocks of 16), and out 64-byte aligned with stride a multiple of 16, so each field's array is
 // aligned too.
-inline std::size_t scratch_stride(std::size_t max_row) { return (max_row + 7) / 8 * 8 + 8; }
+inline std::size_t scratch_stride(std::size_t max_row) { return (max_row + 15) / 16 * 16 + 16; }
 
-// out[c * stride + q] = rec[step * idx[q] + c] for q < n, c < 8 (step: doubles from one particle's record to
-// the next; a multiple of 8, each record on a 64-byte line of its own).
-inline void gather_records(const double* rec, std::size_t step, const std::uint32_t* idx, std::size_t n,
-                           double* out, std::size_t stride) {
+// out[c * stride + q] = rec[idx[q]].v[c] for q < n, c < 16.
+inline void gather_records(const Record* rec, const std::uint32_t* idx, std::size_t n, float* out,
+                           std::size_t stride) {
   std::size_t q = 0;
 #if defined(__AVX512F__)
-  // Lanes: after the loads v[l] = record of entry q + l. unpacklo/hi pair up entries (0,1), (2,3), ...
-  // field by field; permutex2var and shuffle_f64x2 then bring each field's 8 entries into one register.
-  const __m512i lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0), hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
   // The last block is a whole one too: its lanes past n repeat the row's last partner (stride leaves room
   // for them, and no loop reads them), which costs less than copying the tail field by field.
-  for (; q < n; q += 8) {
-    __m512d v[8];
-    for (std::size_t l = 0; l < 8; ++l) v[l] = _mm512_load_pd(rec + step * idx[std::min(q + l, n - 1)]);
-    // (The zero-masking forms with every lane set are the plain instructions; GCC 12 warns about the
-    // undefined source register of the unmasked intrinsics.)
-    constexpr __mmask8 all = 0xFF;
-    const __m512d t0 = _mm512_maskz_unpacklo_pd(all, v[0], v[1]), t1 = _mm512_maskz_unpackhi_pd(all, v[0], v[1]);
-    const __m512d t2 = _mm512_maskz_unpacklo_pd(all, v[2], v[3]), t3 = _mm512_maskz_unpackhi_pd(all, v[2], v[3]);
-    const __m512d t4 = _mm512_maskz_unpacklo_pd(all, v[4], v[5]), t5 = _mm512_maskz_unpackhi_pd(all, v[4], v[5]);
-    const __m512d t6 = _mm512_maskz_unpacklo_pd(all, v[6], v[7]), t7 = _mm512_maskz_unpackhi_pd(all, v[6], v[7]);
-    const __m512d u0 = _mm512_permutex2var_pd(t0, lo, t2), u1 = _mm512_permutex2var_pd(t1, lo, t3);
-    const __m512d u2 = _mm512_permutex2var_pd(t0, hi, t2), u3 = _mm512_permutex2var_pd(t1, hi, t3);
-    const __m512d u4 = _mm512_permutex2var_pd(t4, lo, t6), u5 = _mm512_permutex2var_pd(t5, lo, t7);
-    const __m512d u6 = _mm512_permutex2var_pd(t4, hi, t6), u7 = _mm512_permutex2var_pd(t5, hi, t7);
-    double* o = out + q;
-    _mm512_store_pd(o + 0 * stride, _mm512_maskz_shuffle_f64x2(all, u0, u4, 0x44));
-    _mm512_store_pd(o + 1 * stride, _mm512_maskz_shuffle_f64x2(all, u1, u5, 0x44));
-    _mm512_store_pd(o + 2 * stride, _mm512_maskz_shuffle_f64x2(all, u2, u6, 0x44));
-    _mm512_store_pd(o + 3 * stride, _mm512_maskz_shuffle_f64x2(all, u3, u7, 0x44));
-    _mm512_store_pd(o + 4 * stride, _mm512_maskz_shuffle_f64x2(all, u0, u4, 0xEE));
-    _mm512_store_pd(o + 5 * stride, _mm512_maskz_shuffle_f64x2(all, u1, u5, 0xEE));
-    _mm512_store_pd(o + 6 * stride, _mm512_maskz_shuffle_f64x2(all, u2, u6, 0xEE));
-    _mm512_store_pd(o + 7 * stride, _mm512_maskz_shuffle_f64x2(all, u3, u7, 0xEE));
+  // (The zero-masking forms with every lane set are the plain instructions; GCC 12 warns about the
+  // undefined source register of the unmasked intrinsics.)
+  constexpr __mmask16 all = 0xFFFF;
+  constexpr __mmask8 all8 = 0xFF;
+  for (; q < n; q += 16) {
+    __m512 v[16];
+    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(q + l, n - 1)]].v);
+    // Entries a, b, c, d = records 4g .. 4g+3. Step 1 interleaves pairs of entries element by element
+    // within each 128-bit chunk, step 2 pairs of those, so that R[4g + f] holds, chunk by chunk, fields
+    // f, f + 4, f + 8, f + 12 of the group's four entries.
+    __m512 R[16];
+    for (std::size_t g = 0; g < 4; ++g) {
+      const __m512 t0 = _mm512_maskz_unpacklo_ps(all, v[4 * g], v[4 * g + 1]);
+      const __m512 t1 = _mm512_maskz_unpackhi_ps(all, v[4 * g], v[4 * g + 1]);
+      const __m512 t2 = _mm512_maskz_unpacklo_ps(all, v[4 * g + 2], v[4 * g + 3]);
+      const __m512 t3 = _mm512_maskz_unpackhi_ps(all, v[4 * g + 2], v[4 * g + 3]);
+      const auto pd = [](__m512 a) { return _mm512_castps_pd(a); };
+      R[4 * g + 0] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t0), pd(t2)));
+      R[4 * g + 1] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t0), pd(t2)));
+      R[4 * g + 2] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t1), pd(t3)));
+      R[4 * g + 3] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t1), pd(t3)));
+    }
+    // Step 3 gathers chunk c of the four groups into field f + 4c: groups (0, 1) and (2, 3) first, then
+    // across the two halves.
+    float* o = out + q;
+    for (std::size_t f = 0; f < 4; ++f) {
+      const __m512 x01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0x44);   // g0c0 g0c1 g1c0 g1c1
+      const __m512 y01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0xEE);   // g0c2 g0c3 g1c2 g1c3
+      const __m512 x23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0x44);
+      const __m512 y23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0xEE);
+      _mm512_store_ps(o + (f + 0) * stride, _mm512_maskz_shuffle_f32x4(all, x01, x23, 0x88));
+      _mm512_store_ps(o + (f + 4) * stride, _mm512_maskz_shuffle_f32x4(all, x01, x23, 0xDD));
+      _mm512_store_ps(o + (f + 8) * stride, _mm512_maskz_shuffle_f32x4(all, y01, y23, 0x88));
+      _mm512_store_ps(o + (f + 12) * stride, _mm512_maskz_shuffle_f32x4(all, y01, y23, 0xDD));
+    }
   }
 #else
-  for (; q < n; ++q) {
-    const double* r = rec + step * idx[q];
-    for (std::size_t c = 0; c < kRecord; ++c) out[c * stride + q] = r[c];
-  }
+  for (; q < n; ++q)
+    for (std::size_t c = 0; c < kRecord; ++c) out[c * stride + q] = rec[idx[q]].v[c];
 #endif
 }
 
-// sum over k in [k0, k1) of c[k] x[idx[k]].v. Four partial sums (the FMA's latency), added at the end; the
-// order of the additions is fixed by k, so the result does not depend on the thread.
-inline Vec3 padded_row_sum(const double* c, const std::uint32_t* idx, std::uint32_t k0, std::uint32_t k1,
+// sum over k in [k0, k1) of c[k] x[idx[k]].v, in double. Four partial sums (the FMA's latency), added at the
+// end; the order of the additions is fixed by k, so the result does not depend on the thread. The
+// coefficients are float: the product streams them from memory, 4 bytes per entry instead of 8 (with the
+// index's 4, the list's whole traffic; docs/performance.md, session 10).
+inline Vec3 padded_row_sum(const float* c, const std::uint32_t* idx, std::uint32_t k0, std::uint32_t k1,
                            const Vec3Padded* x) {
 #if defined(__AVX2__) && defined(__FMA__)
   static_assert(sizeof(Vec3Padded) == 32);
   const double* X = &x->v.x;
+  const auto coef = [](const float* ck) { return _mm256_cvtps_pd(_mm_broadcast_ss(ck)); };  // 4 lanes of c[k]
   __m256d s0 = _mm256_setzero_pd(), s1 = s0, s2 = s0, s3 = s0;
   std::uint32_t k = k0;
   for (; k + 4 <= k1; k += 4) {
-    s0 = _mm256_fmadd_pd(_mm256_broadcast_sd(c + k), _mm256_load_pd(X + 4 * std::size_t{idx[k]}), s0);
-    s1 = _mm256_fmadd_pd(_mm256_broadcast_sd(c + k + 1), _mm256_load_pd(X + 4 * std::size_t{idx[k + 1]}), s1);
-    s2 = _mm256_fmadd_pd(_mm256_broadcast_sd(c + k + 2), _mm256_load_pd(X + 4 * std::size_t{idx[k + 2]}), s2);
-    s3 = _mm256_fmadd_pd(_mm256_broadcast_sd(c + k + 3), _mm256_load_pd(X + 4 * std::size_t{idx[k + 3]}), s3);
+    s0 = _mm256_fmadd_pd(coef(c + k), _mm256_load_pd(X + 4 * std::size_t{idx[k]}), s0);
+    s1 = _mm256_fmadd_pd(coef(c + k + 1), _mm256_load_pd(X + 4 * std::size_t{idx[k + 1]}), s1);
+    s2 = _mm256_fmadd_pd(coef(c + k + 2), _mm256_load_pd(X + 4 * std::size_t{idx[k + 2]}), s2);
+    s3 = _mm256_fmadd_pd(coef(c + k + 3), _mm256_load_pd(X + 4 * std::size_t{idx[k + 3]}), s3);
   }
-  for (; k < k1; ++k) s0 = _mm256_fmadd_pd(_mm256_broadcast_sd(c + k), _mm256_load_pd(X + 4 * std::size_t{idx[k]}), s0);
+  for (; k < k1; ++k) s0 = _mm256_fmadd_pd(coef(c + k), _mm256_load_pd(X + 4 * std::size_t{idx[k]}), s0);
   alignas(32) double s[4];
   _mm256_store_pd(s, _mm256_add_pd(_mm256_add_pd(s0, s1), _mm256_add_pd(s2, s3)));
   return Vec3{s[0], s[1], s[2]};
@@ -102,8 +112,8 @@ inline Vec3 padded_row_sum(const double* c, const std::uint32_t* idx, std::uint3
   Vec3 s[4];
   std::uint32_t k = k0;
   for (; k + 4 <= k1; k += 4)
-    for (int u = 0; u < 4; ++u) s[u] += c[k + u] * x[idx[k + u]].v;
-  for (; k < k1; ++k) s[0] += c[k] * x[idx[k]].v;
+    for (int u = 0; u < 4; ++u) s[u] += double{c[k + u]} * x[idx[k + u]].v;
+  for (; k < k1; ++k) s[0] += double{c[k]} * x[idx[k]].v;
   return (s[0] + s[1]) + (s[2] + s[3]);
 #endif
 }

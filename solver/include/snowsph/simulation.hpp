@@ -157,13 +157,13 @@ class Simulation {
   double lost_mass_ = 0;
   std::vector<double> p_, drho_;
   std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
-  // The fields the one-pass loop reads of a partner, two cache lines per particle (rates_fused.cpp,
-  // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag | rho_eff, rho, P/rho^2, wall normal, wall depth, m/rho.
-  // Written by evaluate() for the particles taking part; the pair loops copy a row's worth at a time into
-  // row_scratch_ (per thread, one stride of 8 fields per record) instead of gathering field by field.
+  // The fields the one-pass loop reads of a partner, one cache line of 16 floats per particle (rates_fused.cpp,
+  // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag, rho_eff, rho - rho0, P/rho^2, wall normal (3),
+  // wall depth, m/rho. Written by evaluate() for the particles taking part; the pair loops copy a row's worth
+  // at a time into row_scratch_ instead of gathering field by field.
   HugeVector<detail::Record> records_;
   std::int64_t records_build_ = -1;  // the list build when every record was last written
-  std::vector<std::vector<detail::Record>> row_scratch_;
+  std::vector<std::vector<detail::Record>> row_scratch_;  // 16 fields and the pair weights, stride floats each
   std::size_t scratch_stride_ = 0;
   std::int64_t scratch_build_ = -1;
   std::vector<Vec3> acc_;
@@ -173,7 +173,7 @@ class Simulation {
   std::vector<Vec3> v_explicit_, v_picard_;
   // The implicit solve's pair weights along nl_ (implicit_viscosity.hpp), left by the half-step evaluation,
   // and the list build they belong to (a rebuild since voids them; the solver then computes its own).
-  std::vector<double> pair_w_;
+  std::vector<float> pair_w_;
   std::int64_t pair_w_build_ = -1;
   std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
   std::uint64_t dv_numbering_ = 0;     // the numbering dv_last_ is in
