@@ -165,25 +165,6 @@ void ImplicitViscositySolver::ic_apply_team() {
          detail::padded_row_sum(coef_.data(), nl.index.data(), nl.offset[i], nl.active_end(i), x.data());
 }
 
-// r = b - (M + dt L) x on this thread's rows; rr[c] = this thread's part of |r_c|^2. Reads this thread's rows
-// of x (the static schedule's, as every loop of the solve), and every thread's padded copy after a barrier.
-void ImplicitViscositySolver::residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr) {
-  const std::vector<std::uint32_t>& fluid = *fluid_;
-  const std::size_t nf = fluid.size();
-  double s[3] = {0, 0, 0};  // (locals, not rr: rr may alias the vectors, which would keep the sums in memory)
-  // x padded first (the product's loads); the loop ends in a barrier.
-#pragma omp for schedule(static)
-  for (std::size_t f = 0; f < nf; ++f) x_padded_[fluid[f]].v = x[fluid[f]];
-#pragma omp for schedule(static) nowait
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::size_t i = fluid[f];
-    const Vec3 r = b_[i] - product_row(nl, x_padded_, i);
-    r_[i] = r;
-    for (int c = 0; c < 3; ++c) s[c] += r[c] * r[c];
-  }
-  for (int c = 0; c < 3; ++c) rr[c] = s[c];
-}
-
 // On this thread's rows: z = D^-1 r when `jacobi` (the other preconditioners have filled z_ already), p = z
 // when `restart`, and this thread's parts of r.z and r.r (per component) into rz and rr.
 void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr) {
@@ -298,6 +279,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   diag_.resize(n);
   b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
   p_.resize(n); x_padded_.resize(n);
+  if (guess) g_padded_.resize(n);
   if (!weights || weights->size() != nl.index.size()) {
     pair_weights(P, nl, search, kernel, rho_eff, fluid, threads, w_);
     weights = &w_;
@@ -307,6 +289,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // (r^2 + eta^2), mu_j = mu_i for a wall partner (its w is negative and carries the no-slip factor), and the
   // diagonal m_i + sum_j |c_ij|; the right-hand side b = M v. A wall entry's coefficient is never used off
   // the diagonal (x_j = 0 there in product_row()).
+  // The same walk of the list takes the starting residual r = b - A v, and A g for the guess g, while the
+  // row's coefficients are in the cache: the list is streamed once instead of three times (the coefficients
+  // and indices, 8 bytes an entry, are most of a product's traffic).
   double scale2 = 0;
   const float* W = weights->data();
   const double* mus = mu.data();
@@ -318,8 +303,16 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // split list's rows stop at the walls, so there they are never read and need no clearing: most particles
   // of the flume are walls).
   if (nl.split.empty()) {
-#pragma omp for schedule(static) nowait
-    for (std::size_t i = 0; i < n; ++i) p_[i] = x_padded_[i] = Vec3Padded{};
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      p_[i] = x_padded_[i] = Vec3Padded{};
+      if (guess) g_padded_[i] = Vec3Padded{};
+    }
+  }
+#pragma omp for schedule(static)
+  for (std::size_t f = 0; f < nf; ++f) {
+    x_padded_[fluid[f]].v = v[fluid[f]];
+    if (guess) g_padded_[fluid[f]].v = (*guess)[fluid[f]];
   }
 #pragma omp for schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
@@ -337,6 +330,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
+    r_[i] = b_[i] - product_row(nl, x_padded_, i);
+    if (guess) q_[i] = product_row(nl, g_padded_, i);
   }
   }
   ViscousSolveStats st;
@@ -390,30 +385,36 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     };
     const auto worst = [](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
     double rr[3], rz[3], pq[3];
-    residual_team(nl, v, my + kR0);
+    // |r|^2 at v, and at v + guess (r - A g), per component.
+    {
+      double s0[3] = {0, 0, 0}, sg[3] = {0, 0, 0};
+#pragma omp for schedule(static) nowait
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid[f];
+        const Vec3 r = r_[i];
+        for (int c = 0; c < 3; ++c) s0[c] += r[c] * r[c];
+        if (guess) {
+          const Vec3 rg = r - q_[i];
+          for (int c = 0; c < 3; ++c) sg[c] += rg[c] * rg[c];
+        }
+      }
+      for (int c = 0; c < 3; ++c) { my[kR0 + c] = s0[c]; my[kGuess + c] = sg[c]; }
+    }
 #pragma omp barrier
     sum(kR0, rr);
     const double r0_all = worst(rr);
     const double target = std::max(tol * r0_all, 1e-14 * scale);
     if (guess) {
-      // Start from v + guess when that is closer (one more product; the impulse changes little from step to
-      // step). z_ keeps v meanwhile (the preconditioner overwrites it below), so a refused guess restores v
-      // exactly.
-#pragma omp for schedule(static)
-      for (std::size_t f = 0; f < nf; ++f) {
-        const std::size_t i = fluid[f];
-        z_[i] = v[i];
-        v[i] += (*guess)[i];
-      }
-      residual_team(nl, v, my + kGuess);
-#pragma omp barrier
+      // Start from v + guess when that is closer (the impulse changes little from step to step).
       double rg[3];
       sum(kGuess, rg);
-      if (worst(rg) > r0_all) {
+      if (worst(rg) <= r0_all) {
 #pragma omp for schedule(static)
-        for (std::size_t f = 0; f < nf; ++f) v[fluid[f]] = z_[fluid[f]];
-        residual_team(nl, v, my + kR0);  // r_ at v again; the sums are those already taken
-      } else {
+        for (std::size_t f = 0; f < nf; ++f) {
+          const std::size_t i = fluid[f];
+          v[i] += (*guess)[i];
+          r_[i] -= q_[i];
+        }
 #pragma omp master
         guessed = true;
       }

@@ -100,7 +100,6 @@ class ImplicitViscositySolver {
   struct Factor;  // the incomplete Cholesky blocks (Eigen stays out of this header)
   // Called by every thread of solve()'s parallel region (implicit_viscosity.cpp says how they share the work).
   Vec3 product_row(const NeighborList& nl, const HugeVector<Vec3Padded>& x, std::size_t i) const;  // row i of A x
-  void residual_team(const NeighborList& nl, const std::vector<Vec3>& x, double* rr);  // r_ = b_ - A x
   void precondition_team(const Particles& P, const NeighborList& nl);  // z_ = M^-1 r_, IC or SGS
   void preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr);  // z, p, r.z, r.r
   void ic_apply_team();  // z_ = W L^-T L^-1 W r_, block by block
@@ -117,8 +116,9 @@ class ImplicitViscositySolver {
   std::vector<float> w_;         // the pair weights when the caller gives none
   std::vector<double> fluid_f_;  // 1 for fluid, 0 for walls, per particle: a mask the vector loops can load
   std::vector<Vec3> b_, r_, z_, q_;
-  // The search direction, and a copy of the residual's x, on 32 B per particle for the product's loads.
-  HugeVector<Vec3Padded> p_, x_padded_;
+  // The search direction, and copies of the starting x and of the guess, on 32 B per particle for the
+  // product's loads.
+  HugeVector<Vec3Padded> p_, x_padded_, g_padded_;
   struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
   std::vector<Partials> part_;
   std::unique_ptr<Factor> ic_;
