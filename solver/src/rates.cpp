@@ -76,7 +76,9 @@ void Simulation::evaluate(bool viscosity_needed) {
   // Walls never move, so their position, velocity, mass and flag, and everyone's constants (wall normal and
   // depth), are written only when the numbering or the set of particles taking part may have changed (a
   // list build). The records are float (partner_loads.hpp); the density as its departure from rho0, whose
-  // differences the diffusion takes (float keeps 7 digits of the departure, not of rho).
+  // differences the diffusion takes (float keeps 7 digits of the departure, not of rho); the volume as
+  // m / rho_eff, which is m / rho for fluid (the diffusion's, on fluid pairs only) and the velocity
+  // gradient's and the pair weight's for everyone.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
 #pragma omp parallel for num_threads(threads_) schedule(static)
@@ -95,7 +97,7 @@ void Simulation::evaluate(bool viscosity_needed) {
         f[6] = static_cast<float>(m[i]); f[7] = static_cast<float>(fluid_f_[i]);
       }
       f[8] = static_cast<float>(r); f[9] = static_cast<float>(rho[i] - rho0);
-      f[10] = static_cast<float>(p_rho2_[i]); f[15] = static_cast<float>(m[i] / rho[i]);
+      f[10] = static_cast<float>(p_rho2_[i]); f[15] = static_cast<float>(m[i] / r);
       if (all_records) {
         const Vec3 n_w = P_.wall_normal[i];
         f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);

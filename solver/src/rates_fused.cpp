@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include <omp.h>
 
@@ -81,6 +82,7 @@ void Simulation::evaluate_fused(bool viscous) {
   const auto& av = cfg_.art_visc;
   const float av_a = static_cast<float>(av.alpha * c0_), av_b = static_cast<float>(av.beta),
               av_eps = static_cast<float>(av.epsilon * hd * hd);
+  const bool same_eps = av_eps == eta2;
   const Vec3 g = cfg_.gravity;
   const double mu_newton = cfg_.material.viscosity;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
@@ -155,7 +157,7 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict sny = S + 12 * st;
     const float* __restrict snz = S + 13 * st;
     const float* __restrict sdepth = S + 14 * st;
-    const float* __restrict svol_raw = S + 15 * st;
+    const float* __restrict svol = S + 15 * st;  // m_j / rho_eff_j (rates.cpp)
     float* __restrict sw = S + 16 * st;
     const float rhoi = ri[8], drhoi = ri[9], pr2i = ri[10];
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
@@ -163,7 +165,9 @@ void Simulation::evaluate_fused(bool viscous) {
     struct PairTerms {
       float dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, mj, rej, fj, drho, diffusion, ax, ay, az;
     };
-    const auto pair_terms = [&](std::uint32_t q) {
+    // same: the artificial viscosity's epsilon h^2 equals the diffusion's eta^2 (0.01 h^2, the usual case), so
+    // the two share one division.
+    const auto pair_terms = [&](std::uint32_t q, auto same) {
       PairTerms t;
       t.dx = axis_delta<Periodic>(xi, sx[q], Lx);
       t.dy = axis_delta<Periodic>(yi, sy[q], Ly);
@@ -178,58 +182,66 @@ void Simulation::evaluate_fused(bool viscous) {
       // Diffusion on fluid pairs only: psi_ij . grad W, psi = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2).
       const float drho_dyn = (srho[q] - drhoi) - (upx * t.dx + upy * t.dy + upz * t.dz);
       t.inv_e = 1.0f / (r2 + eta2);
-      t.diffusion = -t.fj * drho_dyn * F * r2 * t.inv_e * svol_raw[q];  // svol_raw = m_j / rho_j
+      t.diffusion = -t.fj * drho_dyn * F * r2 * t.inv_e * svol[q];  // fluid pairs: svol = m_j / rho_j
       const float vr = t.vx * t.dx + t.vy * t.dy + t.vz * t.dz;
-      const float mu_av = h * vr / (r2 + av_eps);
+      float inv_av;
+      if constexpr (decltype(same)::value) inv_av = t.inv_e;
+      else inv_av = 1.0f / (r2 + av_eps);
+      const float mu_av = h * vr * inv_av;
       const float pi_any = (-av_a * mu_av + av_b * mu_av * mu_av) / (0.5f * (rhoi + t.rej));
       const float pi = vr < 0.0f ? pi_any : 0.0f;  // approaching pairs only
       const float s = t.mj * (pr2i + spr2[q] + pi);
       t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
       return t;
     };
-    float drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
-    float gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
-    // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
-    if (viscous) {
-      const float vol_i = ri[6] / ri[8];  // m_i / rho_eff_i as the partners' rows compute it
+    // The rest of the row, compiled twice: with one division shared (same) and without.
+    const auto finish_row = [&](auto same) {
+      float drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
+      float gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
+      // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
+      if (viscous) {
+        const float vol_i = ri[15];  // m_i / rho_eff_i as the partners' rows see it
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
-      for (std::uint32_t q = 0; q < n_row; ++q) {
-        const PairTerms t = pair_terms(q);
-        drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
-        // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
-        const float d_i = snx[q] * t.dx + sny[q] * t.dy + snz[q] * t.dz - sdepth[q];
-        const float ratio = sdepth[q] / std::max(d_i, 1e-30f);
-        const float wall_scale = 1.0f + (d_i > sdepth[q] / beta_max ? ratio : beta_max);
-        const float wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
-        const float ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
-        const float vol = t.mj / t.rej;
-        sw[q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
-        gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
-        gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
-        gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
-      }
-      // The weights for the solve (float there too); a plain copy after the loop keeps the loop's stores in
-      // the scratch line it already holds.
-      std::copy(sw, sw + n_row, pair_w + k0);
-    } else {
+        for (std::uint32_t q = 0; q < n_row; ++q) {
+          const PairTerms t = pair_terms(q, same);
+          drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
+          // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
+          const float d_i = snx[q] * t.dx + sny[q] * t.dy + snz[q] * t.dz - sdepth[q];
+          const float ratio = sdepth[q] / std::max(d_i, 1e-30f);
+          const float wall_scale = 1.0f + (d_i > sdepth[q] / beta_max ? ratio : beta_max);
+          const float wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
+          const float ux = t.fj > 0 ? t.vx : wx, uy = t.fj > 0 ? t.vy : wy, uz = t.fj > 0 ? t.vz : wz;
+          const float vol = svol[q];
+          sw[q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
+          gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
+          gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
+          gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
+        }
+        // The weights for the solve (float there too); a plain copy after the loop keeps the loop's stores in
+        // the scratch line it already holds.
+        std::copy(sw, sw + n_row, pair_w + k0);
+      } else {
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
-      for (std::uint32_t q = 0; q < n_row; ++q) {
-        const PairTerms t = pair_terms(q);
-        drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
+        for (std::uint32_t q = 0; q < n_row; ++q) {
+          const PairTerms t = pair_terms(q, same);
+          drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
+        }
       }
-    }
-    drho_[i] = double{drho} + dd_coef * double{diffusion};
-    acc_[i] = Vec3{double{ax} + g.x, double{ay} + g.y, double{az} + g.z};
-    if (viscous) {
-      const double G[3][3] = {{gxx, gxy, gxz}, {gyx, gyy, gyz}, {gzx, gzy, gzz}};
-      const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
-      // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11); no cap: the
-      // implicit solve takes mu_eq as it is.
-      const double mu_i = bingham ? bmc.viscosity(rheology::shear_rate(eps), p_[i]) : mu_newton;
-      mu_max = std::max(mu_max, mu_i);
-      mu_[i] = mu_i;
-      tau_[i] = eps.scaled(mu_i);
-    }
+      drho_[i] = double{drho} + dd_coef * double{diffusion};
+      acc_[i] = Vec3{double{ax} + g.x, double{ay} + g.y, double{az} + g.z};
+      if (viscous) {
+        const double G[3][3] = {{gxx, gxy, gxz}, {gyx, gyy, gyz}, {gzx, gzy, gzz}};
+        const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
+        // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11); no cap: the
+        // implicit solve takes mu_eq as it is.
+        const double mu_i = bingham ? bmc.viscosity(rheology::shear_rate(eps), p_[i]) : mu_newton;
+        mu_max = std::max(mu_max, mu_i);
+        mu_[i] = mu_i;
+        tau_[i] = eps.scaled(mu_i);
+      }
+    };
+    if (same_eps) finish_row(std::true_type{});
+    else finish_row(std::false_type{});
   }
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;
