@@ -73,3 +73,49 @@ TEST(Simulation, TwoSimulationsWithDifferentHSideBySide) {
   EXPECT_NE(a.time(), b.time());
   for (std::size_t i = 0; i < a.particles().size(); ++i) ASSERT_EQ(a.particles().x[i].y, a_alone.particles().x[i].y);
 }
+
+// Galilean invariance of the rheology: mu_eq depends on the velocity *differences* only. The rate pass runs in
+// float (rates_fused.cpp); were the velocity gradient's differences taken from float velocities, a uniform
+// 4 m/s would add the rounding of each velocity (up to 2.4e-7 m/s), a shear-rate noise of ~1e-5 1/s against
+// the 6e-4 1/s of this shear wave, and mu_eq would move by up to 2.9e-3 (measured with them). Taken from the
+// double velocities, the two runs agree to 2.9e-7.
+TEST(Viscous, BinghamViscosityIgnoresAUniformVelocity) {
+  const auto mu_after_one_step = [](double drift) {
+    SolverConfig c;
+    c.dim = 2;
+    c.dx = 1.0 / 40;
+    c.gravity = {};
+    c.rho0 = 1;
+    c.sound_speed = 40.0;
+    c.material.model = MaterialModel::BinghamMohrCoulomb;
+    c.material.treatment = ViscosityTreatment::Implicit;
+    c.material.bingham = {1e-3, 0.0, 1e-3, 1000};  // c = 1e-3 Pa, no friction, mu_B = 1e-3 Pa s, m = 1000 s
+    c.art_visc.alpha = 0;
+    c.art_visc.beta = 0;
+    c.domain = {{0, 0, 0}, {1, 1, 0}};
+    c.periodic = {true, true, false};
+    Geometry g;
+    g.blocks.push_back({{{0, 0, 0}, {1, 1, 0}}, {}, false});
+    Particles P = build_particles(c, g);
+    const double U = 1e-4, k = 2 * std::numbers::pi;  // shear rate up to k U = 6.3e-4 1/s
+    for (std::size_t i = 0; i < P.size(); ++i) P.v[i] = Vec3{drift + U * std::sin(k * P.x[i].y), 0, 0};
+    Simulation sim(c, std::move(P), 2);
+    EXPECT_TRUE(sim.step());
+    const std::vector<double> mu = sim.viscosity();
+    std::vector<double> by_id(mu.size());
+    for (std::size_t i = 0; i < mu.size(); ++i) by_id[sim.particles().id[i]] = mu[i];
+    return by_id;
+  };
+  const std::vector<double> still = mu_after_one_step(0.0), moving = mu_after_one_step(4.0);
+  ASSERT_EQ(still.size(), moving.size());
+  double worst = 0, mu_min = 1e300, mu_max = 0;
+  for (std::size_t i = 0; i < still.size(); ++i) {
+    worst = std::max(worst, std::abs(moving[i] - still[i]) / still[i]);
+    mu_min = std::min(mu_min, still[i]);
+    mu_max = std::max(mu_max, still[i]);
+  }
+  std::printf("Bingham shear wave, 4 m/s drift: mu_eq %.3g to %.3g Pa s, largest relative change %.2e\n", mu_min,
+              mu_max, worst);
+  EXPECT_GT(mu_max, 1.2 * mu_min);  // the shear rate varies: mu_eq is not at a plateau
+  EXPECT_LT(worst, 1e-4);
+}
