@@ -98,12 +98,7 @@ void Simulation::evaluate(bool viscosity_needed) {
       }
       f[8] = static_cast<float>(r); f[9] = static_cast<float>(rho[i] - rho0);
       f[10] = static_cast<float>(p_rho2_[i]); f[15] = static_cast<float>(m[i] / r);
-      if (P_.is_fluid(i)) {
-        // A fluid particle has no wall normal: those fields hold what float(v) dropped of v, so that a pair's
-        // velocity difference is (hi_i - hi_j) + (lo_i - lo_j), nearly as exact as in double.
-        f[11] = static_cast<float>(v[i].x - double{f[3]}); f[12] = static_cast<float>(v[i].y - double{f[4]});
-        f[13] = static_cast<float>(v[i].z - double{f[5]}); f[14] = 0.0f;
-      } else if (all_records) {
+      if (all_records) {
         const Vec3 n_w = P_.wall_normal[i];
         f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);
         f[14] = static_cast<float>(P_.wall_depth[i]);

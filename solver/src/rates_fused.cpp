@@ -6,12 +6,11 @@
 // Why a second version of the same sums: the pair loop is most of a step (docs/performance.md). One walk
 // instead of two saves the second distance, kernel gradient and gather of each pair; and the loops below are
 // written branch-free (selects, not ifs) over plain arrays so that `omp simd` turns them into AVX-512 code
-// (16 pairs at a time, in float). The partners' fields are first copied, a row at a time, from their float
-// records into consecutive arrays (partner_loads.hpp): gathering them field by field cost more than the
-// arithmetic. The pair arithmetic and the row sums are float, finished in double (docs/performance.md,
-// session 10, gives the validation figures, unchanged); the velocity gradient's differences come from the
-// double velocities (below). So results differ from the two-pass loop at float rounding; they still do not
-// depend on the thread count (each particle's sum is one thread's, in list order within the lanes).
+// (8 pairs at a time). The partners' fields are first copied, a row at a time, from their records into
+// consecutive arrays (partner_loads.hpp): gathering them field by field cost more than the arithmetic. The
+// sums are reordered by the vector lanes, so results differ from the two-pass loop at rounding level only;
+// they still do not depend on the thread count (each particle's sum is one thread's, in list order within
+// the lanes).
 //
 // Equations (Abdelrazek, Kimura & Shimizu 2014): continuity eq 24, momentum eq 25 with Monaghan's artificial
 // viscosity eq 31-34, the velocity gradient eq 26-28 with Morris et al.'s (1997) no-slip wall velocity;
@@ -55,8 +54,8 @@ void Simulation::evaluate_fused(bool viscous) {
       for (const std::uint32_t i : active_) longest = std::max<std::size_t>(longest, off[i + 1] - off[i]);
     scratch_stride_ = detail::scratch_stride(longest);
     row_scratch_.resize(static_cast<std::size_t>(threads_));
-    // 16 fields of stride floats (stride Records), and the row's pair weights
-    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + scratch_stride_ / detail::kRecord);
+    // 16 fields of stride floats (stride Records), the row's pair weights and its three velocity differences
+    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + 4 * scratch_stride_ / detail::kRecord);
     scratch_build_ = list_builds_;
   }
   const std::size_t st = scratch_stride_;
@@ -154,12 +153,15 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict sre = S + 8 * st;
     const float* __restrict srho = S + 9 * st;  // rho - rho0
     const float* __restrict spr2 = S + 10 * st;
-    const float* __restrict snx = S + 11 * st;  // 11-13: a wall's normal, a fluid particle's velocity lo parts
+    const float* __restrict snx = S + 11 * st;
     const float* __restrict sny = S + 12 * st;
     const float* __restrict snz = S + 13 * st;
     const float* __restrict sdepth = S + 14 * st;
     const float* __restrict svol = S + 15 * st;  // m_j / rho_eff_j (rates.cpp)
     float* __restrict sw = S + 16 * st;
+    float* __restrict dux = S + 17 * st;
+    float* __restrict duy = S + 18 * st;
+    float* __restrict duz = S + 19 * st;
     const float rhoi = ri[8], drhoi = ri[9], pr2i = ri[10];
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
@@ -202,12 +204,22 @@ void Simulation::evaluate_fused(bool viscous) {
       // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
       if (viscous) {
         const float vol_i = ri[15];  // m_i / rho_eff_i as the partners' rows see it
-        // The velocity gradient's fluid differences: (hi_i - hi_j) + (lo_i - lo_j), lo being what the float
-        // velocity dropped (rates.cpp keeps it in a fluid record's wall-normal fields). From the float
-        // velocities alone each difference would carry the rounding of both (2.4e-7 m/s at 4 m/s): a shear
+        // The velocity gradient's fluid differences v_i - v_j from the double velocities, then rounded: from
+        // the float records they would carry the rounding of each velocity (4.8e-7 m/s at 4 m/s), a shear
         // rate of about 1e-4 1/s inside a sliding plug, where the Papanastasiou term's m gamma (m = 1000 s)
-        // must resolve 1e-3 1/s (test Viscous.BinghamViscosityIgnoresAUniformVelocity).
-        const float lxi = ri[11], lyi = ri[12], lzi = ri[13];
+        // must resolve 1e-3 1/s. Three gathers per entry, in the half-step evaluation only.
+        {
+          const double* V = &P_.v.data()->x;
+          const double vxd = P_.v[i].x, vyd = P_.v[i].y, vzd = P_.v[i].z;
+          const std::uint32_t* row = idx + k0;
+#pragma omp simd
+          for (std::uint32_t q = 0; q < n_row; ++q) {
+            const std::size_t j3 = 3 * std::size_t{row[q]};
+            dux[q] = static_cast<float>(vxd - V[j3]);
+            duy[q] = static_cast<float>(vyd - V[j3 + 1]);
+            duz[q] = static_cast<float>(vzd - V[j3 + 2]);
+          }
+        }
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
         for (std::uint32_t q = 0; q < n_row; ++q) {
           const PairTerms t = pair_terms(q, same);
@@ -217,9 +229,7 @@ void Simulation::evaluate_fused(bool viscous) {
           const float ratio = sdepth[q] / std::max(d_i, 1e-30f);
           const float wall_scale = 1.0f + (d_i > sdepth[q] / beta_max ? ratio : beta_max);
           const float wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
-          // (For a wall partner snx.. are its normal, so the exact difference is garbage there, and not taken.)
-          const float ex = t.vx + (lxi - snx[q]), ey = t.vy + (lyi - sny[q]), ez = t.vz + (lzi - snz[q]);
-          const float ux = t.fj > 0 ? ex : wx, uy = t.fj > 0 ? ey : wy, uz = t.fj > 0 ? ez : wz;
+          const float ux = t.fj > 0 ? dux[q] : wx, uy = t.fj > 0 ? duy[q] : wy, uz = t.fj > 0 ? duz[q] : wz;
           const float vol = svol[q];
           sw[q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
           gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
