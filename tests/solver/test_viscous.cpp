@@ -11,24 +11,33 @@
 using namespace snowsph;
 
 namespace {
-// u_x = U sin(2 pi y / L) decays as exp(-nu k^2 t), k = 2 pi / L.
-struct ShearWave { double measured, exact; };
-ShearWave shear_wave(int n, double t_end, ViscousOperator op) {
+// A doubly periodic unit box of fluid at rest, n x n particles, no gravity, no artificial viscosity.
+SolverConfig periodic_box(int n, double sound_speed) {
   SolverConfig c;
   c.dim = 2;
   c.dx = 1.0 / n;
   c.gravity = {};
   c.rho0 = 1;
-  c.sound_speed = 1.0;
-  c.material.viscosity = 0.01;  // nu = 0.01 m^2/s
-  c.material.viscous_operator = op;
+  c.sound_speed = sound_speed;
   c.art_visc.alpha = 0;
   c.art_visc.beta = 0;
   c.domain = {{0, 0, 0}, {1, 1, 0}};
   c.periodic = {true, true, false};
+  return c;
+}
+Particles fill_box(const SolverConfig& c) {
   Geometry g;
   g.blocks.push_back({{{0, 0, 0}, {1, 1, 0}}, {}, false});
-  Particles P = build_particles(c, g);
+  return build_particles(c, g);
+}
+
+// u_x = U sin(2 pi y / L) decays as exp(-nu k^2 t), k = 2 pi / L.
+struct ShearWave { double measured, exact; };
+ShearWave shear_wave(int n, double t_end, ViscousOperator op) {
+  SolverConfig c = periodic_box(n, 1.0);
+  c.material.viscosity = 0.01;  // nu = 0.01 m^2/s
+  c.material.viscous_operator = op;
+  Particles P = fill_box(c);
   const double U = 1e-3, k = 2 * std::numbers::pi;
   for (std::size_t i = 0; i < P.size(); ++i) P.v[i].x = U * std::sin(k * P.x[i].y);
   Simulation sim(c, std::move(P), 2);
@@ -81,22 +90,11 @@ TEST(Simulation, TwoSimulationsWithDifferentHSideBySide) {
 // double velocities, the two runs agree to 2.9e-7.
 TEST(Viscous, BinghamViscosityIgnoresAUniformVelocity) {
   const auto mu_after_one_step = [](double drift) {
-    SolverConfig c;
-    c.dim = 2;
-    c.dx = 1.0 / 40;
-    c.gravity = {};
-    c.rho0 = 1;
-    c.sound_speed = 40.0;
+    SolverConfig c = periodic_box(40, 40.0);
     c.material.model = MaterialModel::BinghamMohrCoulomb;
     c.material.treatment = ViscosityTreatment::Implicit;
     c.material.bingham = {1e-3, 0.0, 1e-3, 1000};  // c = 1e-3 Pa, no friction, mu_B = 1e-3 Pa s, m = 1000 s
-    c.art_visc.alpha = 0;
-    c.art_visc.beta = 0;
-    c.domain = {{0, 0, 0}, {1, 1, 0}};
-    c.periodic = {true, true, false};
-    Geometry g;
-    g.blocks.push_back({{{0, 0, 0}, {1, 1, 0}}, {}, false});
-    Particles P = build_particles(c, g);
+    Particles P = fill_box(c);
     const double U = 1e-4, k = 2 * std::numbers::pi;  // shear rate up to k U = 6.3e-4 1/s
     for (std::size_t i = 0; i < P.size(); ++i) P.v[i] = Vec3{drift + U * std::sin(k * P.x[i].y), 0, 0};
     Simulation sim(c, std::move(P), 2);
