@@ -252,7 +252,8 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
       const double d_i = WN[j3] * dx + WN[j3 + 1] * dy + WN[j3 + 2] * dz - wd[j];
       const double ratio = wd[j] / std::max(d_i, 1e-300);
       const double wall_scale = 1.0 + (d_i > wd[j] / beta_max ? ratio : beta_max);
-      W[k] = static_cast<float>(morris_pair_weight(vol_i, ms[j] / re[j], F, r2, 1.0 / (r2 + eta2), ff[j] > 0, wall_scale));
+      const double w = morris_pair_weight(vol_i, ms[j] / re[j], F, r2, 1.0 / (r2 + eta2), ff[j] > 0, wall_scale);
+      W[k] = static_cast<float>(w);
     }
   };
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 256)

@@ -197,6 +197,22 @@ void Simulation::evaluate_fused(bool viscous) {
       t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
       return t;
     };
+    // The velocity gradient's fluid differences v_i - v_j from the double velocities, then rounded: from
+    // the float records they would carry the rounding of each velocity (4.8e-7 m/s at 4 m/s), a shear
+    // rate of about 1e-4 1/s inside a sliding plug, where the Papanastasiou term's m gamma (m = 1000 s)
+    // must resolve 1e-3 1/s. Three gathers per entry, in the half-step evaluation only.
+    if (viscous) {
+      const double* V = &P_.v.data()->x;
+      const double vxd = P_.v[i].x, vyd = P_.v[i].y, vzd = P_.v[i].z;
+      const std::uint32_t* row = idx + k0;
+#pragma omp simd
+      for (std::uint32_t q = 0; q < n_row; ++q) {
+        const std::size_t j3 = 3 * std::size_t{row[q]};
+        dux[q] = static_cast<float>(vxd - V[j3]);
+        duy[q] = static_cast<float>(vyd - V[j3 + 1]);
+        duz[q] = static_cast<float>(vzd - V[j3 + 2]);
+      }
+    }
     // The rest of the row, compiled twice: with one division shared (same) and without.
     const auto finish_row = [&](auto same) {
       float drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
@@ -204,22 +220,6 @@ void Simulation::evaluate_fused(bool viscous) {
       // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
       if (viscous) {
         const float vol_i = ri[15];  // m_i / rho_eff_i as the partners' rows see it
-        // The velocity gradient's fluid differences v_i - v_j from the double velocities, then rounded: from
-        // the float records they would carry the rounding of each velocity (4.8e-7 m/s at 4 m/s), a shear
-        // rate of about 1e-4 1/s inside a sliding plug, where the Papanastasiou term's m gamma (m = 1000 s)
-        // must resolve 1e-3 1/s. Three gathers per entry, in the half-step evaluation only.
-        {
-          const double* V = &P_.v.data()->x;
-          const double vxd = P_.v[i].x, vyd = P_.v[i].y, vzd = P_.v[i].z;
-          const std::uint32_t* row = idx + k0;
-#pragma omp simd
-          for (std::uint32_t q = 0; q < n_row; ++q) {
-            const std::size_t j3 = 3 * std::size_t{row[q]};
-            dux[q] = static_cast<float>(vxd - V[j3]);
-            duy[q] = static_cast<float>(vyd - V[j3 + 1]);
-            duz[q] = static_cast<float>(vzd - V[j3 + 2]);
-          }
-        }
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
         for (std::uint32_t q = 0; q < n_row; ++q) {
           const PairTerms t = pair_terms(q, same);

@@ -159,8 +159,8 @@ class Simulation {
   std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
   // The fields the one-pass loop reads of a partner, one cache line of 16 floats per particle (rates_fused.cpp,
   // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag, rho_eff, rho - rho0, P/rho^2, wall normal (3),
-  // wall depth, m/rho. Written by evaluate() for the particles taking part; the pair loops copy a row's worth
-  // at a time into row_scratch_ instead of gathering field by field.
+  // wall depth, m/rho_eff. Written by evaluate() for the particles taking part; the pair loops copy a row's
+  // worth at a time into row_scratch_ instead of gathering field by field.
   HugeVector<detail::Record> records_;
   std::int64_t records_build_ = -1;  // the list build when every record was last written
   std::vector<std::vector<detail::Record>> row_scratch_;  // 16 fields and the pair weights, stride floats each
