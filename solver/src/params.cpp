@@ -34,7 +34,7 @@ const ParamSpec kParams[] = {
   {"/resolution/h_factor", T::Number, "-", "1.3", 1.0, 2.5, false, nullptr, nullptr,
    "Smoothing length h = h_factor * dx; the cubic spline reaches 2h."},
   {"/resolution/neighbors", T::String, "", "\"verlet_list\"", 0, 0, false, "verlet_list,cell_scan", nullptr,
-   "verlet_list: pairs within 2h plus a 10 % skin stored, rebuilt when a particle has moved half the skin (fastest; about 4 B per pair); cell_scan: no stored list, the grid's cells scanned at every evaluation (about half the memory, inviscid material only)."},
+   "verlet_list: pairs within 2h plus a 10 % skin stored, rebuilt when a pair may have closed in by the skin (fastest; about 4 B per pair); cell_scan: no stored list, the grid's cells scanned at every evaluation (about half the memory, inviscid material only)."},
   {"/fluid", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Weakly compressible fluid (eq 29-30)."},
   {"/fluid/rho0", T::Number, "kg/m^3", "1000", 1, 1e5, false, nullptr, nullptr, "Reference density rho0."},
   {"/fluid/gamma", T::Number, "-", "7", 1, 10, false, nullptr, nullptr, "Tait exponent."},

@@ -151,6 +151,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   res.particle_steps_per_second =
       res.wall_seconds > 0 ? static_cast<double>(sim.particles().size()) * res.steps / res.wall_seconds : 0;
   res.mean_neighbors = sim.mean_neighbors();
+  res.neighbor_list_builds = sim.neighbor_list_builds();
   res.dt = sim.dt_stats();
   res.final_mass = sim.total_mass();
   res.final_metrics = case_metrics(sim, scene.metrics);

@@ -67,21 +67,30 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
   PhaseClock timer{phase_.neighbors};
   const std::size_t n = P_.size();
   if (!force && x_built_.size() == n) {
-    double dmax2 = 0;
-    // A list is rebuilt once some particle has moved half the skin. Renumbering is only allowed at the start of
-    // a step, yet most rebuilds fall inside it (after the predictor, or before the implicit solve), so an
-    // implicit run would never renumber after step 0 and its memory order would decay. When a renumbering is
-    // due, rebuild at a quarter of the skin instead: the rebuild comes a little early, at a step start.
+    // The list stays complete while no pair can have closed in by more than the skin: verlet_list_holds()
+    // (neighbor_search.hpp), with the walls fixed. The cell scan keeps the plain rule |d| <= skin/2: it scans
+    // within 2h + skin/2 of a point's current position, so each of its partners may have moved skin/2 only.
+    // Renumbering is only allowed at the start of a step, yet most rebuilds fall inside it (after the
+    // predictor, or before the implicit solve), so an implicit run would never renumber after step 0 and its
+    // memory order would decay. When a renumbering is due, the limits are halved: the rebuild comes a little
+    // early, at a step start.
     const bool reorder_due = allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval;
-    const double lim2 = (reorder_due ? 0.0625 : 0.25) * skin_ * skin_;
+    const double lim = (reorder_due ? 0.5 : 1.0) * skin_;
     const std::size_t nf = fluid_idx_.size();
-#pragma omp parallel for num_threads(threads_) reduction(max : dmax2)
+    constexpr double big = std::numeric_limits<double>::infinity();
+    double dmax2 = 0, hx = -big, hy = -big, hz = -big, lx = big, ly = big, lz = big;
+#pragma omp parallel for num_threads(threads_) reduction(max : dmax2, hx, hy, hz) reduction(min : lx, ly, lz)
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t i = fluid_idx_[f];
       const Vec3 d = search_.displacement(P_.x[i], x_built_[i]);
       dmax2 = std::max(dmax2, dot(d, d));
+      hx = std::max(hx, d.x); hy = std::max(hy, d.y); hz = std::max(hz, d.z);
+      lx = std::min(lx, d.x); ly = std::min(ly, d.y); lz = std::min(lz, d.z);
     }
-    if (dmax2 <= lim2) return;
+    const bool valid = cfg_.neighbors == NeighborStorage::CellScan
+                           ? dmax2 <= 0.25 * lim * lim
+                           : nf == 0 || verlet_list_holds(dmax2, Vec3{hx - lx, hy - ly, hz - lz}, lim);
+    if (valid) return;
   }
   bool renumbered = false;
   if (allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval) {

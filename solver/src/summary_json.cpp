@@ -107,6 +107,7 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
       {"particle_steps_per_second", r.particle_steps_per_second},
       {"fluid_particle_steps_per_second", fluid_rate},
       {"mean_neighbors_per_fluid_particle", r.mean_neighbors},
+      {"neighbor_list_builds", r.neighbor_list_builds},
       {"time_step", {{"min_s", r.steps ? r.dt.min : 0.0}, {"max_s", r.dt.max}, {"mean_s", mean_dt},
                      {"governed_by", {{"courant", r.dt.governed[0]}, {"force", r.dt.governed[1]},
                                       {"viscous", r.dt.governed[2]}}}}},

@@ -198,3 +198,63 @@ TEST(NeighborSearch, ReachableMarksAndPartialBinningMatchBruteForce) {
     }
   }
 }
+
+// The Verlet-skin rule (verlet_list_holds): fixed points below z = 0.1 (the walls, passive and binned only
+// where a moving point can reach them, as the simulation does), moving points above. Each displacement field
+// the rule accepts must leave every pair now closer than r in the list built at the start; two it rejects
+// (halves colliding, the fluid sunk into the bed) show that the check does find missing pairs.
+TEST(NeighborSearch, VerletRuleKeepsEveryPairWithinTheRadius) {
+  const Box box{{0, 0, 0}, {1, 0.7, 0.5}};
+  const double r = 0.06, skin = 0.2 * r;
+  const auto p = random_points(6000, box, 3, 11);
+  std::vector<std::uint8_t> moving(p.size()), passive(p.size()), mark;
+  for (std::size_t i = 0; i < p.size(); ++i) { moving[i] = p[i].z >= 0.1; passive[i] = !moving[i]; }
+  NeighborhoodSearch ns(r + skin, box, {false, false, false}, 3);
+  ns.mark_reachable(p, moving, mark);
+  ns.update(p, &mark);
+  NeighborList nl;
+  ns.find_neighbors(p, nl, 2, nullptr, &passive);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  const auto unit = [&] { Vec3 d{g(rng), g(rng), g(rng)}; return d * (1.0 / std::sqrt(dot(d, d))); };
+  // Returns the pairs with a moving point now closer than r that the list lacks; sets `holds` by the rule.
+  const auto missing = [&](const auto& field, bool& holds) {
+    std::vector<Vec3> q = p;
+    double dmax2 = 0;
+    Vec3 lo{1e9, 1e9, 1e9}, hi{-1e9, -1e9, -1e9};
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!moving[i]) continue;
+      const Vec3 d = field(p[i]);
+      q[i] = p[i] + d;
+      dmax2 = std::max(dmax2, dot(d, d));
+      for (int a = 0; a < 3; ++a) { lo[a] = std::min(lo[a], d[a]); hi[a] = std::max(hi[a], d[a]); }
+    }
+    holds = verlet_list_holds(dmax2, hi - lo, skin);
+    std::size_t lacking = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = 0; j < p.size(); ++j) {
+        if (i == j || !(moving[i] || moving[j]) || dot(q[i] - q[j], q[i] - q[j]) >= r * r) continue;
+        const auto b = nl.index.begin() + nl.offset[i], e = nl.index.begin() + nl.offset[i + 1];
+        lacking += std::find(b, e, static_cast<std::uint32_t>(j)) == e;
+      }
+    return lacking;
+  };
+  const Vec3 along{0.8, 0.0, -0.6};  // down a slope, unit
+  bool holds = false;
+  // Sliding together by almost the skin (twice the plain rule's reach), with a little jitter each.
+  EXPECT_EQ(missing([&](const Vec3&) { return along * (0.97 * skin) + unit() * (0.01 * skin); }, holds), 0u);
+  EXPECT_TRUE(holds);
+  // Shear over the bed: from 0 at the bed to 0.9 skin at the top.
+  EXPECT_EQ(missing([&](const Vec3& x) { return along * (0.9 * skin * (x.z - 0.1) / 0.4); }, holds), 0u);
+  EXPECT_TRUE(holds);
+  // Random directions at the plain rule's limit: the new rule need not accept it; if it does, nothing lacks.
+  const std::size_t random_lacking = missing([&](const Vec3&) { return unit() * (0.49 * skin); }, holds);
+  if (holds) { EXPECT_EQ(random_lacking, 0u); }
+  // Two halves colliding head-on, each by 0.9 skin (each within the skin, but pairs close in by 1.8 skins):
+  // rejected, and pairs are indeed missing.
+  EXPECT_GT(missing([&](const Vec3& x) { return Vec3{x.x < 0.5 ? 0.9 * skin : -0.9 * skin, 0, 0}; }, holds), 0u);
+  EXPECT_FALSE(holds);
+  // Into the bed by 1.5 skins: rejected, and pairs with the walls are indeed missing.
+  EXPECT_GT(missing([&](const Vec3&) { return Vec3{0, 0, -1.5 * skin}; }, holds), 0u);
+  EXPECT_FALSE(holds);
+}

@@ -31,6 +31,18 @@ struct NeighborList {
   std::size_t total() const { return index.size(); }
 };
 
+// The Verlet-skin rule. A list built with radius r + skin holds every pair closer than r + skin at the build;
+// a pair closer than r now was closer than r + |d_i - d_j| then (d: a point's displacement since the build),
+// so the list still holds every pair closer than r while |d_i - d_j| <= skin for all pairs. With fixed
+// points (walls) and moving ones, this holds when every moving point has moved at most skin (a pair with a
+// fixed point: d_j = 0) and the box bounding the moving points' displacements has a diagonal of at most skin
+// (two moving points: |d_i - d_j| <= |d_i - c| + |d_j - c| <= the diagonal, c the box's centre). Points that
+// move together (snow sliding down a slope) may go about twice as far as under the plain rule |d| <= skin/2.
+// max_displacement2: the largest |d|^2 of the moving points, m^2; displacement_box: the box's extent, m.
+inline bool verlet_list_holds(double max_displacement2, const Vec3& displacement_box, double skin) {
+  return max_displacement2 <= skin * skin && dot(displacement_box, displacement_box) <= skin * skin;
+}
+
 class NeighborhoodSearch {
  public:
   // radius: search radius (2h for the cubic spline). domain: the grid's extent; points outside are binned into

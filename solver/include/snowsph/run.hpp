@@ -57,6 +57,7 @@ struct RunResult {
   double wall_seconds = 0;       // s
   double particle_steps_per_second = 0;  // all particles x steps / wall time
   double mean_neighbors = 0;     // per fluid particle
+  std::int64_t neighbor_list_builds = 0;  // Verlet-list builds over the run (0 with cell_scan)
   DtStats dt;
   double initial_mass = 0, final_mass = 0;  // kg, fluid
   NamedValues final_metrics;     // the case metrics at the end

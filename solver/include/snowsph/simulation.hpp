@@ -113,8 +113,8 @@ class Simulation {
   template <bool Periodic>
   void evaluate_fused(bool viscous);
   void reorder_by_cell();     // renumbers particles along the grid's cell order
-  // Rebuilds the neighbour list if a particle moved more than half the skin since the last build (or
-  // `force`); renumbers particles first when `allow_reorder` and enough steps have passed.
+  // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
+  // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder` and enough steps have passed.
   void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
   void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
@@ -138,8 +138,8 @@ class Simulation {
   DtStats dt_stats_;
   std::optional<Diagnostic> diag_;
 
-  // Verlet list: pairs closer than 2h + skin, reused until some particle has moved skin/2. Every pair
-  // within 2h is then in the list; the extra ones have W = grad W = 0 and contribute nothing.
+  // Verlet list: pairs closer than 2h + skin, reused until some pair may have closed in by the skin. Every
+  // pair within 2h is then in the list; the extra ones have W = grad W = 0 and contribute nothing.
   double skin_;
   std::vector<Vec3> x_built_;
   std::int64_t last_reorder_step_ = -1'000'000;
