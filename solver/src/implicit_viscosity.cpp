@@ -122,11 +122,12 @@ void ImplicitViscositySolver::factorize(const Particles& P, const NeighborList& 
 
 // The solve's team functions below are called by every thread of solve()'s one parallel region (the region's
 // fork and join cost more than the work of a small product, and a solve makes a few dozen of them). Their
-// loops share the fluid by `omp for schedule(static)`, one contiguous block of rows per thread (faster at
-// the paper resolution than interleaved chunks of 256 rows: measured), and the same rows go to the same
-// thread in every loop (OpenMP 5.1, 2.11.4: equal bounds and schedule), so a row written in one loop is read
-// by its own thread in the next without a barrier. Barriers stand only where a thread reads other threads'
-// rows (a product gathers x_j) or their partial sums.
+// loops share the fluid in one contiguous block of rows per thread (faster at the paper resolution than
+// interleaved chunks of 256 rows: measured), cut where the blocks hold about equal numbers of list entries
+// (a product's cost; a spreading avalanche has sparse rows at its front and dense ones in its body), and the
+// same rows go to the same thread in every loop, so a row written in one loop is read by its own thread in
+// the next without a barrier. Barriers stand only where a thread reads other threads' rows (a product
+// gathers x_j) or their partial sums.
 
 // z = W L^-T L^-1 W r on each block; forward substitution by columns, then backward by columns of L (rows of
 // L^T). Serial within a block; the blocks run side by side. Reads every thread's r_: call after a barrier.
@@ -169,10 +170,10 @@ void ImplicitViscositySolver::ic_apply_team() {
 // when `restart`, and this thread's parts of r.z and r.r (per component) into rz and rr.
 void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr) {
   const std::vector<std::uint32_t>& fluid = *fluid_;
-  const std::size_t nf = fluid.size();
+  const std::size_t lo = rows_[static_cast<std::size_t>(omp_get_thread_num())];
+  const std::size_t hi = rows_[static_cast<std::size_t>(omp_get_thread_num()) + 1];
   double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};  // (locals: rz and rr may alias the vectors)
-#pragma omp for schedule(static) nowait
-  for (std::size_t f = 0; f < nf; ++f) {
+  for (std::size_t f = lo; f < hi; ++f) {
     const std::size_t i = fluid[f];
     const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
     z_[i] = z;
@@ -379,6 +380,23 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   {
     double* my = part_[static_cast<std::size_t>(omp_get_thread_num())].s;
     const int nt = omp_get_num_threads();
+#pragma omp single
+    {
+      // Each thread's rows [rows_[t], rows_[t + 1]): about equal shares of the entries, plus a row's own work.
+      constexpr std::size_t kRowCost = 8;  // a row's fixed work, in entries' worth
+      const auto cost = [&](std::size_t f) { return nl.active_end(fluid[f]) - nl.offset[fluid[f]] + kRowCost; };
+      std::size_t total = 0;
+      for (std::size_t f = 0; f < nf; ++f) total += cost(f);
+      rows_.assign(static_cast<std::size_t>(nt) + 1, nf);
+      rows_[0] = 0;
+      std::size_t t = 1, acc = 0;
+      for (std::size_t f = 0; f < nf && t < static_cast<std::size_t>(nt); ++f) {
+        while (t < static_cast<std::size_t>(nt) && acc * static_cast<std::size_t>(nt) >= total * t) rows_[t++] = f;
+        acc += cost(f);
+      }
+    }
+    const std::size_t lo = rows_[static_cast<std::size_t>(omp_get_thread_num())];
+    const std::size_t hi = rows_[static_cast<std::size_t>(omp_get_thread_num()) + 1];
     const auto sum = [&](int slot, double out[3]) {
       out[0] = out[1] = out[2] = 0;
       for (int u = 0; u < nt; ++u)
@@ -389,8 +407,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     // |r|^2 at v, and at v + guess (r - A g), per component.
     {
       double s0[3] = {0, 0, 0}, sg[3] = {0, 0, 0};
-#pragma omp for schedule(static) nowait
-      for (std::size_t f = 0; f < nf; ++f) {
+      for (std::size_t f = lo; f < hi; ++f) {
         const std::size_t i = fluid[f];
         const Vec3 r = r_[i];
         for (int c = 0; c < 3; ++c) s0[c] += r[c] * r[c];
@@ -410,8 +427,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double rg[3];
       sum(kGuess, rg);
       if (worst(rg) <= r0_all) {
-#pragma omp for schedule(static)
-        for (std::size_t f = 0; f < nf; ++f) {
+        for (std::size_t f = lo; f < hi; ++f) {  // (own rows only: no barrier needed)
           const std::size_t i = fluid[f];
           v[i] += (*guess)[i];
           r_[i] -= q_[i];
@@ -434,8 +450,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       // q = A p, and p.q.
       {
         double s[3] = {0, 0, 0};
-#pragma omp for schedule(static) nowait
-        for (std::size_t f = 0; f < nf; ++f) {
+        for (std::size_t f = lo; f < hi; ++f) {
           const std::size_t i = fluid[f];
           const Vec3 q = product_row(nl, p_, i), p = p_[i].v;
           q_[i] = q;
@@ -448,8 +463,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double alpha[3];
       for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
       // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
-#pragma omp for schedule(static) nowait
-      for (std::size_t f = 0; f < nf; ++f) {
+      for (std::size_t f = lo; f < hi; ++f) {
         const std::size_t i = fluid[f];
         for (int c = 0; c < 3; ++c) {
           v[i][c] += alpha[c] * p_[i].v[c];
@@ -468,12 +482,12 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double beta[3];
       for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
       for (int c = 0; c < 3; ++c) rz[c] = rz_new[c];
-      // p = z + beta p; the barrier at the loop's end: the next product gathers every thread's p.
-#pragma omp for schedule(static)
-      for (std::size_t f = 0; f < nf; ++f) {
+      // p = z + beta p; then a barrier: the next product gathers every thread's p.
+      for (std::size_t f = lo; f < hi; ++f) {
         const std::size_t i = fluid[f];
         for (int c = 0; c < 3; ++c) p_[i].v[c] = z_[i][c] + beta[c] * p_[i].v[c];
       }
+#pragma omp barrier
       ++it;
     }
 #pragma omp master

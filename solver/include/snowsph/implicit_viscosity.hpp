@@ -121,6 +121,7 @@ class ImplicitViscositySolver {
   HugeVector<Vec3Padded> p_, x_padded_, g_padded_;
   struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
   std::vector<Partials> part_;
+  std::vector<std::size_t> rows_;  // thread t's rows of the CG loops: fluid[rows_[t] .. rows_[t + 1])
   std::unique_ptr<Factor> ic_;
 };
 
