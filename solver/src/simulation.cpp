@@ -165,7 +165,10 @@ void Simulation::reorder_by_cell() {
   permute(P_.wall_depth, order, sd);
   if (dv_last_.size() == n_before && dv_numbering_ == numbering_) {
     permute(dv_last_, order, sv);  // the viscous solve's initial guess follows its particles
+    if (dv_prev_ok_) permute(dv_prev_, order, sv);
     dv_numbering_ = numbering_ + 1;
+  } else {
+    dv_prev_ok_ = false;
   }
   passive_.resize(P_.size());
   fluid_mask_.resize(P_.size());
@@ -363,6 +366,7 @@ bool Simulation::viscous_step(double dt) {
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;
   int passes = 0;
+  bool last_step_guess = false;  // dv_last_ held the last step's change when this step's solve started
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -383,9 +387,22 @@ bool Simulation::viscous_step(double dt) {
     // while the numbering it is stored in is still the particles'.
     const bool have_guess = cfg_.material.solver_guess_last_step && dv_last_.size() == P_.size() &&
                             dv_numbering_ == numbering_;
+    // With one pass per step and the two last steps' changes at hand, the guess is their linear
+    // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
+    // is second order in dt rather than first.
+    const bool extrapolate = have_guess && outer == 1 && dv_prev_ok_ && dv_prev_.size() == P_.size();
+    if (extrapolate) {
+      dv_guess_.resize(P_.size());
+#pragma omp parallel for num_threads(threads_) schedule(static)
+      for (std::size_t f = 0; f < nf; ++f) {
+        const std::size_t i = fluid_idx_[f];
+        dv_guess_[i] = 2.0 * dv_last_[i] - dv_prev_[i];
+      }
+    }
+    if (pass == 0) last_step_guess = have_guess && outer == 1;
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
-                               have_guess ? &dv_last_ : nullptr, weights);
+                               extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);
     if (st.converged && cfg_.material.solver_guess_last_step) {
       if (dv_last_.size() != P_.size() || dv_numbering_ != numbering_) dv_last_.assign(P_.size(), Vec3{});
       dv_numbering_ = numbering_;
@@ -432,13 +449,16 @@ bool Simulation::viscous_step(double dt) {
     return false;
   }
   const bool store_guess = cfg_.material.solver_guess_last_step;  // (the solve converged: checked above)
+  if (last_step_guess) dv_prev_.resize(P_.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
     const std::size_t i = fluid_idx_[f];
     const Vec3 dv = P_.v[i] - v_explicit_[i];
+    if (last_step_guess) dv_prev_[i] = dv_last_[i];
     if (store_guess) dv_last_[i] = dv;
     P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
   }
+  dv_prev_ok_ = last_step_guess;
   return true;
 }
 

@@ -177,6 +177,8 @@ class Simulation {
   std::int64_t pair_w_build_ = -1;
   std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
   std::uint64_t dv_numbering_ = 0;     // the numbering dv_last_ is in
+  std::vector<Vec3> dv_prev_, dv_guess_;  // the change of the step before dv_last_'s; the extrapolated guess
+  bool dv_prev_ok_ = false;            // dv_prev_ holds that change, in dv_last_'s numbering
   ImplicitViscositySolver viscous_solver_;
   SolveStats solve_stats_;
   PhaseTimes phase_;
