@@ -149,12 +149,14 @@ void output_figures(const Simulation& sim, const Scene& scene, double dt) {
   emit("output_per_step_s", dt * (row_s / scene.run.output_interval + (fi > 0 ? frame_s / fi : 0)));
 }
 
-// Steps the simulation `repeats` x `steps` times (after `warmup` steps), then prints the figures.
-int measure(const Scene& scene, int threads, int warmup, int repeats, int steps) {
+// Steps the simulation `repeats` x `steps` times (after `warmup` steps, and on to `from` s of simulated
+// time: a flow already under way), then prints the figures.
+int measure(const Scene& scene, int threads, int warmup, int repeats, int steps, double from = 0) {
   const double rss0 = vm_kib("VmRSS");
   Simulation sim(scene.solver, build_particles(scene.solver, scene.geometry), threads);
   for (int w = 0; w < warmup; ++w)
     if (!sim.step()) break;
+  while (sim.time() < from && !sim.diagnostic()) sim.step();
   sim.reset_phase_times();
   const auto builds0 = sim.neighbor_list_builds();
   const auto steps0 = sim.steps();
@@ -205,7 +207,7 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps)
 }
 
 struct Options {
-  double dx = 0, h_factor = 1.3, end = 0.5;
+  double dx = 0, h_factor = 1.3, end = 0.5, from = 0;
   std::size_t particles = 100000;
   bool obstacle = false;
   NeighborStorage neighbors = NeighborStorage::VerletList;
@@ -221,6 +223,7 @@ Options parse(const std::vector<std::string>& args) {
     if (a == "--dp") o.dx = std::stod(v);
     else if (a == "--h-factor") o.h_factor = std::stod(v);
     else if (a == "--end") o.end = std::stod(v);
+    else if (a == "--from") o.from = std::stod(v);
     else if (a == "--particles") o.particles = static_cast<std::size_t>(int_option(a, v, 100, 20000000));
     else if (a == "--obstacle") o.obstacle = v == "1";
     else if (a == "--neighbors") {
@@ -256,7 +259,8 @@ int child_scene(const std::vector<std::string>& args) {
   }
   emit("dx", load.scene->solver.dx);
   emit("end_time_s", load.scene->run.end_time);
-  return measure(*load.scene, o.threads, 0, 1, o.steps);  // one trajectory from t = 0
+  emit("from_s", o.from);
+  return measure(*load.scene, o.threads, 0, 1, o.steps, o.from);  // one trajectory, timed from t = --from
 }
 
 // The dam break flowing from t = 0 to --end: list builds per step once the water moves (the skin's rule makes
