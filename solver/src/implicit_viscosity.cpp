@@ -332,8 +332,14 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
-    r_[i] = b_[i] - product_row(nl, x_padded_, i);
-    if (guess) q_[i] = product_row(nl, g_padded_, i);
+    if (guess) {
+      Vec3 av, ag;  // the two off-diagonal sums of A v and A g in one walk of the row
+      detail::padded_row_sum2(coef, idx, nl.offset[i], nl.active_end(i), x_padded_.data(), g_padded_.data(), av, ag);
+      r_[i] = b_[i] - (diag_[i] * x_padded_[i].v - av);
+      q_[i] = diag_[i] * g_padded_[i].v - ag;
+    } else {
+      r_[i] = b_[i] - product_row(nl, x_padded_, i);
+    }
   }
   }
   ViscousSolveStats st;

@@ -42,6 +42,8 @@ TEST(PartnerLoads, PaddedRowSumIsTheDirectSumForAnyRowLength) {
   std::uniform_int_distribution<std::uint32_t> pick(0, kParticles - 1);
   std::vector<Vec3Padded> x(kParticles);
   for (auto& p : x) p.v = Vec3{val(gen), val(gen), val(gen)};
+  std::vector<Vec3Padded> y(kParticles);
+  for (auto& p : y) p.v = Vec3{val(gen), val(gen), val(gen)};
   for (std::uint32_t n = 0; n < 20; ++n) {
     // A row inside a longer list: entries [3, 3 + n).
     std::vector<std::uint32_t> idx(n + 6);
@@ -57,6 +59,14 @@ TEST(PartnerLoads, PaddedRowSumIsTheDirectSumForAnyRowLength) {
     const Vec3 s = detail::padded_row_sum(c.data(), idx.data(), 3, 3 + n, x.data());
     // The four partial sums reorder the additions: equal to rounding.
     for (int a = 0; a < 3; ++a) EXPECT_NEAR(s[a], direct[a], 1e-15 * (1 + scale)) << "n " << n << " axis " << a;
+    // Two vectors in one walk: each sum exactly as padded_row_sum() adds it up.
+    Vec3 sx, sy;
+    detail::padded_row_sum2(c.data(), idx.data(), 3, 3 + n, x.data(), y.data(), sx, sy);
+    const Vec3 ty = detail::padded_row_sum(c.data(), idx.data(), 3, 3 + n, y.data());
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(sx[a], s[a]) << "n " << n << " axis " << a;
+      EXPECT_EQ(sy[a], ty[a]) << "n " << n << " axis " << a;
+    }
   }
 }
 

@@ -118,4 +118,41 @@ inline Vec3 padded_row_sum(const float* c, const std::uint32_t* idx, std::uint32
 #endif
 }
 
+// The same sums for two vectors at once, {sum c[k] x[idx[k]].v, sum c[k] y[idx[k]].v}: one walk of the
+// coefficients and indices for both (the solve's assembly takes A v and A g together). Each sum is added up
+// in the order padded_row_sum() uses, so the results are the same to the last bit.
+inline void padded_row_sum2(const float* c, const std::uint32_t* idx, std::uint32_t k0, std::uint32_t k1,
+                            const Vec3Padded* x, const Vec3Padded* y, Vec3& sx, Vec3& sy) {
+#if defined(__AVX2__) && defined(__FMA__)
+  const double* X = &x->v.x;
+  const double* Y = &y->v.x;
+  const auto coef = [](const float* ck) { return _mm256_cvtps_pd(_mm_broadcast_ss(ck)); };
+  __m256d s0 = _mm256_setzero_pd(), s1 = s0, s2 = s0, s3 = s0, t0 = s0, t1 = s0, t2 = s0, t3 = s0;
+  std::uint32_t k = k0;
+  for (; k + 4 <= k1; k += 4) {
+    const std::size_t j0 = 4 * std::size_t{idx[k]}, j1 = 4 * std::size_t{idx[k + 1]};
+    const std::size_t j2 = 4 * std::size_t{idx[k + 2]}, j3 = 4 * std::size_t{idx[k + 3]};
+    const __m256d c0 = coef(c + k), c1 = coef(c + k + 1), c2 = coef(c + k + 2), c3 = coef(c + k + 3);
+    s0 = _mm256_fmadd_pd(c0, _mm256_load_pd(X + j0), s0); t0 = _mm256_fmadd_pd(c0, _mm256_load_pd(Y + j0), t0);
+    s1 = _mm256_fmadd_pd(c1, _mm256_load_pd(X + j1), s1); t1 = _mm256_fmadd_pd(c1, _mm256_load_pd(Y + j1), t1);
+    s2 = _mm256_fmadd_pd(c2, _mm256_load_pd(X + j2), s2); t2 = _mm256_fmadd_pd(c2, _mm256_load_pd(Y + j2), t2);
+    s3 = _mm256_fmadd_pd(c3, _mm256_load_pd(X + j3), s3); t3 = _mm256_fmadd_pd(c3, _mm256_load_pd(Y + j3), t3);
+  }
+  for (; k < k1; ++k) {
+    const std::size_t j = 4 * std::size_t{idx[k]};
+    const __m256d ck = coef(c + k);
+    s0 = _mm256_fmadd_pd(ck, _mm256_load_pd(X + j), s0);
+    t0 = _mm256_fmadd_pd(ck, _mm256_load_pd(Y + j), t0);
+  }
+  alignas(32) double s[4], t[4];
+  _mm256_store_pd(s, _mm256_add_pd(_mm256_add_pd(s0, s1), _mm256_add_pd(s2, s3)));
+  _mm256_store_pd(t, _mm256_add_pd(_mm256_add_pd(t0, t1), _mm256_add_pd(t2, t3)));
+  sx = Vec3{s[0], s[1], s[2]};
+  sy = Vec3{t[0], t[1], t[2]};
+#else
+  sx = padded_row_sum(c, idx, k0, k1, x);
+  sy = padded_row_sum(c, idx, k0, k1, y);
+#endif
+}
+
 }  // namespace snowsph::detail
