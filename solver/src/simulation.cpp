@@ -390,7 +390,8 @@ bool Simulation::viscous_step(double dt) {
     // With one pass per step and the two last steps' changes at hand, the guess is their linear
     // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
     // is second order in dt rather than first.
-    const bool extrapolate = have_guess && outer == 1 && dv_prev_ok_ && dv_prev_.size() == P_.size();
+    const bool extrapolate = have_guess && cfg_.material.solver_guess_extrapolate && outer == 1 && dv_prev_ok_ &&
+                             dv_prev_.size() == P_.size();
     if (extrapolate) {
       dv_guess_.resize(P_.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
@@ -399,7 +400,7 @@ bool Simulation::viscous_step(double dt) {
         dv_guess_[i] = 2.0 * dv_last_[i] - dv_prev_[i];
       }
     }
-    if (pass == 0) last_step_guess = have_guess && outer == 1;
+    if (pass == 0) last_step_guess = have_guess && outer == 1 && cfg_.material.solver_guess_extrapolate;
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
                                extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);

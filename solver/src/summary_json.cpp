@@ -129,7 +129,8 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
                                            {"picard_passes_mean", r.viscous.steps ? static_cast<double>(r.viscous.picard_passes) / r.viscous.steps : 0.0},
                                            {"picard_passes_max", r.viscous.max_picard_passes},
                                            {"preconditioner", to_string(c.material.solver_preconditioner)},
-                                           {"initial_guess", c.material.solver_guess_last_step ? "last_step" : "explicit"},
+                                           {"initial_guess", !c.material.solver_guess_last_step ? "explicit"
+                                                             : c.material.solver_guess_extrapolate ? "extrapolated" : "last_step"},
                                            {"factorizations", r.viscous.factorizations},
                                            {"factor_seconds", r.viscous.factor_seconds},
                                            {"cg_iterations_mean", static_cast<double>(r.viscous.iterations) / r.viscous.solves},

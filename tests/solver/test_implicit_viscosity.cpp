@@ -291,3 +291,39 @@ TEST(ImplicitViscosity, TeamSolveRepeatsBitForBitAndAgreesAcrossThreadCounts) {
   EXPECT_LE(std::abs(s1.iterations - sa.iterations), 1);
   EXPECT_LE(ss.iterations, s1.iterations);
 }
+
+// initial_guess extrapolated (2 dv^n - dv^(n-1)) against last_step on the accelerating 60 deg incline: fewer
+// CG iterations, the same trajectory to solver accuracy (a tolerance of 1e-6, as above, so that the two
+// runs' own solver errors are far below what is compared).
+TEST(ImplicitViscosity, ExtrapolatedGuessSavesIterationsOnTheAcceleratingIncline) {
+  auto run = [](const char* guess) {
+    const Scene s = test::load_scene("incline-60-2d.json",
+                                     {{"material", {{"solver_initial_guess", guess}, {"solver_tolerance", 1e-6}}}});
+    Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+    while (sim.time() < 0.15) EXPECT_TRUE(sim.step());
+    return sim;
+  };
+  const Simulation last = run("last_step"), ex = run("extrapolated");
+  const auto& sl = last.viscous_solve_stats();
+  const auto& se = ex.viscous_solve_stats();
+  std::printf("incline 60, 0.15 s, tolerance 1e-6: CG it/solve last_step %.2f, extrapolated %.2f\n",
+              static_cast<double>(sl.iterations) / sl.solves, static_cast<double>(se.iterations) / se.solves);
+  ASSERT_EQ(last.steps(), ex.steps());
+  EXPECT_LT(se.iterations, sl.iterations);
+  double vl = 0, ve = 0, worst = 0;
+  std::vector<Vec3> by_id(last.particles().size());
+  for (std::size_t i = 0; i < last.particles().size(); ++i) by_id[last.particles().id[i]] = last.particles().v[i];
+  std::size_t nf = 0;
+  for (std::size_t i = 0; i < ex.particles().size(); ++i) {
+    if (!ex.particles().is_fluid(i)) continue;
+    const Vec3 a = ex.particles().v[i], b = by_id[ex.particles().id[i]];
+    ve += a.x; vl += b.x; ++nf;
+    worst = std::max(worst, norm(a - b));
+  }
+  vl /= nf; ve /= nf;
+  std::printf("mean along-slope speed: last_step %.6f m/s, extrapolated %.6f m/s; worst particle difference %.2e m/s\n",
+              vl, ve, worst);
+  EXPECT_GT(vl, 0.1);
+  EXPECT_LT(std::abs(ve - vl), 1e-4 * vl);
+  EXPECT_LT(worst, 1e-3 * vl);
+}

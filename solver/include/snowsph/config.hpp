@@ -64,6 +64,7 @@ struct Material {
   double solver_picard_tolerance = 1e-3;  // stop re-solving when the velocities change less than this, relative
   Preconditioner solver_preconditioner = Preconditioner::Jacobi;  // implicit: CG preconditioner
   bool solver_guess_last_step = true;  // implicit: CG starts from v* + the last solve's change (else from v*)
+  bool solver_guess_extrapolate = true;  // ... or + 2 dv^n - dv^(n-1), with one Picard pass (initial_guess extrapolated)
   int solver_refactor_interval = 20;  // implicit, incomplete_cholesky: most solves on one factor (0: no limit)
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
