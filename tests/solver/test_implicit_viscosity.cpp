@@ -85,6 +85,33 @@ struct Problem {
 
 Scene cube() { return test::load_scene("snow-cube-rest-3d.json"); }
 
+// The 60 deg incline (incline-60-2d.json) run to 0.15 s on 2 threads with the given material overrides.
+Simulation incline_60(const nlohmann::json& material) {
+  const Scene s = test::load_scene("incline-60-2d.json", {{"material", material}});
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  while (sim.time() < 0.15) EXPECT_TRUE(sim.step());
+  return sim;
+}
+
+// Two runs of one scene, particle by particle (by id): each run's mean along-slope (x) fluid velocity, and
+// the largest difference of a particle's velocity between them, m/s.
+struct VelocityComparison { double mean_a = 0, mean_b = 0, worst = 0; };
+VelocityComparison compare_velocities(const Simulation& a, const Simulation& b) {
+  VelocityComparison c;
+  std::vector<Vec3> by_id(a.particles().size());
+  for (std::size_t i = 0; i < a.particles().size(); ++i) by_id[a.particles().id[i]] = a.particles().v[i];
+  std::size_t nf = 0;
+  for (std::size_t i = 0; i < b.particles().size(); ++i) {
+    if (!b.particles().is_fluid(i)) continue;
+    const Vec3 vb = b.particles().v[i], va = by_id[b.particles().id[i]];
+    c.mean_a += va.x; c.mean_b += vb.x; ++nf;
+    c.worst = std::max(c.worst, norm(va - vb));
+  }
+  c.mean_a /= static_cast<double>(nf);
+  c.mean_b /= static_cast<double>(nf);
+  return c;
+}
+
 }  // namespace
 
 TEST(ImplicitViscosity, IncompleteCholeskyMatchesJacobiInFewerIterations) {
@@ -149,14 +176,8 @@ TEST(ImplicitViscosity, FactorIsRebuiltWhenParticlesAreRenumbered) {
 TEST(ImplicitViscosity, FlowingRunWithRefactoringMatchesJacobi) {
   // The 60 deg incline accelerates to 0.45 m/s in 0.15 s: the neighbour list is rebuilt some 30 times, so
   // the factor goes stale as its pattern drifts, and is rebuilt by count or when the iterations rise.
-  auto run = [](const char* pc) {
-    const Scene s = test::load_scene("incline-60-2d.json",
-                                     {{"material", {{"solver_preconditioner", pc}, {"solver_tolerance", 1e-6}}}});
-    Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
-    while (sim.time() < 0.15) EXPECT_TRUE(sim.step());
-    return sim;
-  };
-  const Simulation j = run("jacobi"), ic = run("incomplete_cholesky");
+  const Simulation j = incline_60({{"solver_preconditioner", "jacobi"}, {"solver_tolerance", 1e-6}});
+  const Simulation ic = incline_60({{"solver_preconditioner", "incomplete_cholesky"}, {"solver_tolerance", 1e-6}});
   const auto& sj = j.viscous_solve_stats();
   const auto& si = ic.viscous_solve_stats();
   std::printf("incline 60, 0.15 s: %lld steps, %lld list builds; CG it/solve jacobi %.1f, ic %.1f; %lld factorisations\n",
@@ -167,21 +188,12 @@ TEST(ImplicitViscosity, FlowingRunWithRefactoringMatchesJacobi) {
   EXPECT_GE(si.factorizations, 2);
   EXPECT_LT(si.iterations, sj.iterations);
   // Same trajectory: mean along-slope velocity and every particle's speed agree to solver accuracy.
-  double vj = 0, vi = 0, worst = 0;
-  std::vector<Vec3> by_id(j.particles().size());
-  for (std::size_t i = 0; i < j.particles().size(); ++i) by_id[j.particles().id[i]] = j.particles().v[i];
-  std::size_t nf = 0;
-  for (std::size_t i = 0; i < ic.particles().size(); ++i) {
-    if (!ic.particles().is_fluid(i)) continue;
-    const Vec3 a = ic.particles().v[i], b = by_id[ic.particles().id[i]];
-    vi += a.x; vj += b.x; ++nf;
-    worst = std::max(worst, norm(a - b));
-  }
-  vi /= nf; vj /= nf;
-  std::printf("mean along-slope speed: jacobi %.6f m/s, ic %.6f m/s; worst particle difference %.2e m/s\n", vj, vi, worst);
-  EXPECT_GT(vj, 0.1);
-  EXPECT_LT(std::abs(vi - vj), 1e-4 * vj);
-  EXPECT_LT(worst, 1e-3 * vj);
+  const VelocityComparison c = compare_velocities(j, ic);
+  std::printf("mean along-slope speed: jacobi %.6f m/s, ic %.6f m/s; worst particle difference %.2e m/s\n",
+              c.mean_a, c.mean_b, c.worst);
+  EXPECT_GT(c.mean_a, 0.1);
+  EXPECT_LT(std::abs(c.mean_b - c.mean_a), 1e-4 * c.mean_a);
+  EXPECT_LT(c.worst, 1e-3 * c.mean_a);
 }
 
 // The initial guess (solve's `guess`): started from v plus a guess near the answer, CG reaches the same
@@ -296,34 +308,18 @@ TEST(ImplicitViscosity, TeamSolveRepeatsBitForBitAndAgreesAcrossThreadCounts) {
 // CG iterations, the same trajectory to solver accuracy (a tolerance of 1e-6, as above, so that the two
 // runs' own solver errors are far below what is compared).
 TEST(ImplicitViscosity, ExtrapolatedGuessSavesIterationsOnTheAcceleratingIncline) {
-  auto run = [](const char* guess) {
-    const Scene s = test::load_scene("incline-60-2d.json",
-                                     {{"material", {{"solver_initial_guess", guess}, {"solver_tolerance", 1e-6}}}});
-    Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
-    while (sim.time() < 0.15) EXPECT_TRUE(sim.step());
-    return sim;
-  };
-  const Simulation last = run("last_step"), ex = run("extrapolated");
+  const Simulation last = incline_60({{"solver_initial_guess", "last_step"}, {"solver_tolerance", 1e-6}});
+  const Simulation ex = incline_60({{"solver_initial_guess", "extrapolated"}, {"solver_tolerance", 1e-6}});
   const auto& sl = last.viscous_solve_stats();
   const auto& se = ex.viscous_solve_stats();
   std::printf("incline 60, 0.15 s, tolerance 1e-6: CG it/solve last_step %.2f, extrapolated %.2f\n",
               static_cast<double>(sl.iterations) / sl.solves, static_cast<double>(se.iterations) / se.solves);
   ASSERT_EQ(last.steps(), ex.steps());
   EXPECT_LT(se.iterations, sl.iterations);
-  double vl = 0, ve = 0, worst = 0;
-  std::vector<Vec3> by_id(last.particles().size());
-  for (std::size_t i = 0; i < last.particles().size(); ++i) by_id[last.particles().id[i]] = last.particles().v[i];
-  std::size_t nf = 0;
-  for (std::size_t i = 0; i < ex.particles().size(); ++i) {
-    if (!ex.particles().is_fluid(i)) continue;
-    const Vec3 a = ex.particles().v[i], b = by_id[ex.particles().id[i]];
-    ve += a.x; vl += b.x; ++nf;
-    worst = std::max(worst, norm(a - b));
-  }
-  vl /= nf; ve /= nf;
+  const VelocityComparison c = compare_velocities(last, ex);
   std::printf("mean along-slope speed: last_step %.6f m/s, extrapolated %.6f m/s; worst particle difference %.2e m/s\n",
-              vl, ve, worst);
-  EXPECT_GT(vl, 0.1);
-  EXPECT_LT(std::abs(ve - vl), 1e-4 * vl);
-  EXPECT_LT(worst, 1e-3 * vl);
+              c.mean_a, c.mean_b, c.worst);
+  EXPECT_GT(c.mean_a, 0.1);
+  EXPECT_LT(std::abs(c.mean_b - c.mean_a), 1e-4 * c.mean_a);
+  EXPECT_LT(c.worst, 1e-3 * c.mean_a);
 }
