@@ -112,6 +112,17 @@ VelocityComparison compare_velocities(const Simulation& a, const Simulation& b) 
   return c;
 }
 
+// The same trajectory to solver accuracy: a moving incline (> 0.1 m/s), mean along-slope velocities within
+// 1e-4 of each other, every particle's within 1e-3 of the mean.
+void expect_same_trajectory(const Simulation& a, const Simulation& b, const char* name_a, const char* name_b) {
+  const VelocityComparison c = compare_velocities(a, b);
+  std::printf("mean along-slope speed: %s %.6f m/s, %s %.6f m/s; worst particle difference %.2e m/s\n", name_a,
+              c.mean_a, name_b, c.mean_b, c.worst);
+  EXPECT_GT(c.mean_a, 0.1);
+  EXPECT_LT(std::abs(c.mean_b - c.mean_a), 1e-4 * c.mean_a);
+  EXPECT_LT(c.worst, 1e-3 * c.mean_a);
+}
+
 }  // namespace
 
 TEST(ImplicitViscosity, IncompleteCholeskyMatchesJacobiInFewerIterations) {
@@ -187,13 +198,7 @@ TEST(ImplicitViscosity, FlowingRunWithRefactoringMatchesJacobi) {
   ASSERT_EQ(j.steps(), ic.steps());
   EXPECT_GE(si.factorizations, 2);
   EXPECT_LT(si.iterations, sj.iterations);
-  // Same trajectory: mean along-slope velocity and every particle's speed agree to solver accuracy.
-  const VelocityComparison c = compare_velocities(j, ic);
-  std::printf("mean along-slope speed: jacobi %.6f m/s, ic %.6f m/s; worst particle difference %.2e m/s\n",
-              c.mean_a, c.mean_b, c.worst);
-  EXPECT_GT(c.mean_a, 0.1);
-  EXPECT_LT(std::abs(c.mean_b - c.mean_a), 1e-4 * c.mean_a);
-  EXPECT_LT(c.worst, 1e-3 * c.mean_a);
+  expect_same_trajectory(j, ic, "jacobi", "ic");
 }
 
 // The initial guess (solve's `guess`): started from v plus a guess near the answer, CG reaches the same
@@ -316,10 +321,5 @@ TEST(ImplicitViscosity, ExtrapolatedGuessSavesIterationsOnTheAcceleratingIncline
               static_cast<double>(sl.iterations) / sl.solves, static_cast<double>(se.iterations) / se.solves);
   ASSERT_EQ(last.steps(), ex.steps());
   EXPECT_LT(se.iterations, sl.iterations);
-  const VelocityComparison c = compare_velocities(last, ex);
-  std::printf("mean along-slope speed: last_step %.6f m/s, extrapolated %.6f m/s; worst particle difference %.2e m/s\n",
-              c.mean_a, c.mean_b, c.worst);
-  EXPECT_GT(c.mean_a, 0.1);
-  EXPECT_LT(std::abs(c.mean_b - c.mean_a), 1e-4 * c.mean_a);
-  EXPECT_LT(c.worst, 1e-3 * c.mean_a);
+  expect_same_trajectory(last, ex, "last_step", "extrapolated");
 }
