@@ -366,7 +366,9 @@ bool Simulation::viscous_step(double dt) {
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;
   int passes = 0;
-  bool last_step_guess = false;  // dv_last_ held the last step's change when this step's solve started
+  // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
+  const bool keep_prev = cfg_.material.solver_guess_extrapolate && cfg_.material.solver_guess_last_step &&
+                         outer == 1 && dv_last_.size() == P_.size() && dv_numbering_ == numbering_;
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -400,7 +402,6 @@ bool Simulation::viscous_step(double dt) {
         dv_guess_[i] = 2.0 * dv_last_[i] - dv_prev_[i];
       }
     }
-    if (pass == 0) last_step_guess = have_guess && outer == 1 && cfg_.material.solver_guess_extrapolate;
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
                                extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);
@@ -450,16 +451,16 @@ bool Simulation::viscous_step(double dt) {
     return false;
   }
   const bool store_guess = cfg_.material.solver_guess_last_step;  // (the solve converged: checked above)
-  if (last_step_guess) dv_prev_.resize(P_.size());
+  if (keep_prev) dv_prev_.resize(P_.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
     const std::size_t i = fluid_idx_[f];
     const Vec3 dv = P_.v[i] - v_explicit_[i];
-    if (last_step_guess) dv_prev_[i] = dv_last_[i];
+    if (keep_prev) dv_prev_[i] = dv_last_[i];
     if (store_guess) dv_last_[i] = dv;
     P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
   }
-  dv_prev_ok_ = last_step_guess;
+  dv_prev_ok_ = keep_prev;
   return true;
 }
 

@@ -114,7 +114,8 @@ class Simulation {
   void evaluate_fused(bool viscous);
   void reorder_by_cell();     // renumbers particles along the grid's cell order
   // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
-  // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder` and enough steps have passed.
+  // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder`
+  // and enough steps have passed.
   void update_neighbors(bool allow_reorder, bool force = false);
   bool check(std::int64_t step, double t);
   void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
