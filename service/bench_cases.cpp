@@ -136,9 +136,12 @@ void output_figures(const Simulation& sim, const Scene& scene, double dt) {
     SnapshotWriter h5(dir / "snapshots.h5", "{}", scene.solver.dim);
     for (int k = 0; k < 2; ++k) {
       t0 = clk::now();
-      const std::vector<double> p = sim.pressure();
+      // As run_scene() writes them: the values pulled, no copy per particle.
+      const ParticleField p = [&](std::size_t i) { return sim.pressure(i); };
+      ParticleField mu;
+      if (scene.solver.material.viscous()) mu = [&](std::size_t i) { return sim.viscosity(i); };
       write_vtp(dir / "frame.vtp", sim.particles(), p);
-      h5.append(sim.time() + k, sim.particles(), p, sim.viscosity());
+      h5.append(sim.time() + k, sim.particles(), p, mu);
       frame_s = since(t0);
     }
   }
@@ -201,8 +204,11 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps,
   emit("rss0_kib", rss0);
   emit("hwm_kib", hwm);
   emit("bytes_per_particle", (hwm - rss0) * 1024.0 / n);
-  list_figures(sim, threads);
+  // The outputs before the list figures, whose own list would hide their peak: the peak with two frames
+  // written (VTK and HDF5) is what a run of the scene needs, less its stability monitor (8 B per particle).
   output_figures(sim, scene, dt);
+  emit("bytes_per_particle_output", (vm_kib("VmHWM") - rss0) * 1024.0 / n);
+  list_figures(sim, threads);
   return sim.diagnostic() ? 1 : 0;
 }
 

@@ -43,11 +43,12 @@ Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const 
   return physics::deviatoric_strain_rate(G, cfg_.dim);
 }
 
-// Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_.
+// Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_ (or
+// acc_pairs_, the one-pass loop's).
 void Simulation::evaluate(bool viscosity_needed) {
   auto t_phase = Clock::now();
   const std::size_t n = P_.size();
-  p_.resize(n); drho_.resize(n); acc_.resize(n); rho_eff_.resize(n); p_rho2_.resize(n);
+  drho_.resize(n);
   const double rho0 = cfg_.rho0, gamma = cfg_.gamma, h = kernel_.h();
   const double mu = cfg_.material.viscosity;
   // The implicit treatment takes mu_eq from the half-step evaluation only, so the first one skips it.
@@ -60,7 +61,6 @@ void Simulation::evaluate(bool viscosity_needed) {
   if (viscous) mu_.resize(n);
   std::int64_t capped = 0;
   double mu_max = viscous && !bingham ? mu : 0.0;
-  if (viscous) tau_.resize(n);
   const auto& x = P_.x; const auto& v = P_.v; const auto& rho = P_.rho; const auto& m = P_.mass;
   const bool periodic = search_.any_periodic();
   const double delta = cfg_.density_diffusion.delta;
@@ -73,6 +73,18 @@ void Simulation::evaluate(bool viscosity_needed) {
 
   const std::size_t na = active_.size();
   const bool fused = !viscous || implicit;
+  acc_in_pairs_ = fused;
+  if (fused) acc_pairs_.resize(n);
+  else acc_.resize(n);
+  // Per-particle pressure and density as the EOS saw them are kept only where something reads them later: the
+  // two-pass loops below (all three), mu_eq (p) and the implicit solve and its Picard passes (p, rho_eff). An
+  // inviscid run takes them from the records and stores none (24 B per particle at 10^6).
+  const bool keep_p = cfg_.material.viscous();
+  const bool keep_p_rho2 = !fused;
+  if (keep_p) { p_.resize(n); rho_eff_.resize(n); }
+  if (keep_p_rho2) p_rho2_.resize(n);
+  // The stress itself only for the explicit tensor form, whose force takes each partner's.
+  if (viscous && !implicit && cfg_.material.viscous_operator == ViscousOperator::StressTensor) tau_.resize(n);
   // Walls never move, so their position, velocity, mass and flag, and everyone's constants (wall normal and
   // depth), are written only when the numbering or the set of particles taking part may have changed (a
   // list build). The records are float (partner_loads.hpp); the density as its departure from rho0, whose
@@ -86,22 +98,23 @@ void Simulation::evaluate(bool viscosity_needed) {
     const std::size_t i = active_[a];
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
     const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
-    p_[i] = physics::tait_pressure(r, rho0, B_, gamma);
-    rho_eff_[i] = r;
-    p_rho2_[i] = p_[i] / (r * r);
+    const double p = physics::tait_pressure(r, rho0, B_, gamma), p_rho2 = p / (r * r);
+    if (keep_p) { p_[i] = p; rho_eff_[i] = r; }
+    if (keep_p_rho2) p_rho2_[i] = p_rho2;
     if (fused) {
       float* f = records_[i].v;
       if (all_records || P_.is_fluid(i)) {
         f[0] = static_cast<float>(x[i].x); f[1] = static_cast<float>(x[i].y); f[2] = static_cast<float>(x[i].z);
         f[3] = static_cast<float>(v[i].x); f[4] = static_cast<float>(v[i].y); f[5] = static_cast<float>(v[i].z);
-        f[6] = static_cast<float>(m[i]); f[7] = static_cast<float>(fluid_f_[i]);
+        f[6] = static_cast<float>(m[i]); f[7] = passive_[i] ? 0.0f : 1.0f;
       }
       f[8] = static_cast<float>(r); f[9] = static_cast<float>(rho[i] - rho0);
-      f[10] = static_cast<float>(p_rho2_[i]); f[15] = static_cast<float>(m[i] / r);
+      f[10] = static_cast<float>(p_rho2); f[15] = static_cast<float>(m[i] / r);
       if (all_records) {
-        const Vec3 n_w = P_.wall_normal[i];
+        const bool wall_data = !P_.wall_normal.empty();  // (dropped when inviscid: no term reads them)
+        const Vec3 n_w = wall_data ? P_.wall_normal[i] : Vec3{};
         f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);
-        f[14] = static_cast<float>(P_.wall_depth[i]);
+        f[14] = wall_data ? static_cast<float>(P_.wall_depth[i]) : 0.0f;
       }
     }
   }
@@ -157,7 +170,7 @@ void Simulation::evaluate(bool viscosity_needed) {
         mu_max = std::max(mu_max, mu_i);
       }
       mu_[i] = mu_i;
-      tau_[i] = eps.scaled(mu_i);
+      if (!tau_.empty()) tau_[i] = eps.scaled(mu_i);
     }
   }
 

@@ -42,7 +42,7 @@ inline float axis_delta(float a, float b, float L) {
 
 template <bool Periodic>
 void Simulation::evaluate_fused(bool viscous) {
-  const double* ff = fluid_f_.data();
+  const std::uint8_t* wall = passive_.data();  // 1 for boundary particles
   const detail::Record* rec = records_.data();  // evaluate() wrote them for this state
   const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
   const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* list = nl_.index.data();
@@ -83,7 +83,6 @@ void Simulation::evaluate_fused(bool viscous) {
   const float av_a = static_cast<float>(av.alpha * c0_), av_b = static_cast<float>(av.beta),
               av_eps = static_cast<float>(av.epsilon * hd * hd);
   const bool same_eps = av_eps == eta2;
-  const Vec3 g = cfg_.gravity;
   const double mu_newton = cfg_.material.viscosity;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
@@ -118,7 +117,7 @@ void Simulation::evaluate_fused(bool viscous) {
     std::uint32_t k0 = 0, k1 = 0;
     if (scan) {
       std::uint32_t* buf = scan_buf_[static_cast<std::size_t>(omp_get_thread_num())].data();
-      k1 = static_cast<std::uint32_t>(scan_.neighbors(i, P_.x[i], ff[i] == 0.0, buf));
+      k1 = static_cast<std::uint32_t>(scan_.neighbors(i, P_.x[i], wall[i] != 0, buf));
       idx = buf;
     } else {
       k0 = off[i]; k1 = off[i + 1];
@@ -134,7 +133,7 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict svy = S + 4 * st;
     const float* __restrict svz = S + 5 * st;
     const float* __restrict sm = S + 6 * st;
-    if (ff[i] == 0.0) {
+    if (wall[i]) {
       // A boundary particle: continuity only (eq 24); its partners are all fluid.
       float drho = 0;
 #pragma omp simd reduction(+ : drho)
@@ -146,7 +145,7 @@ void Simulation::evaluate_fused(bool viscous) {
         drho += sm[q] * F * ((vxi - svx[q]) * dx + (vyi - svy[q]) * dy + (vzi - svz[q]) * dz);
       }
       drho_[i] = drho;
-      acc_[i] = Vec3{};
+      acc_pairs_[i] = {0.0f, 0.0f, 0.0f};
       continue;
     }
     const float* __restrict sf = S + 7 * st;
@@ -247,7 +246,7 @@ void Simulation::evaluate_fused(bool viscous) {
         }
       }
       drho_[i] = double{drho} + dd_coef * double{diffusion};
-      acc_[i] = Vec3{double{ax} + g.x, double{ay} + g.y, double{az} + g.z};
+      acc_pairs_[i] = {ax, ay, az};  // gravity is added where it is read (accel())
       if (viscous) {
         const double G[3][3] = {{gxx, gxy, gxz}, {gyx, gyy, gyz}, {gzx, gzy, gzz}};
         const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
@@ -255,8 +254,7 @@ void Simulation::evaluate_fused(bool viscous) {
         // implicit solve takes mu_eq as it is.
         const double mu_i = bingham ? bmc.viscosity(rheology::shear_rate(eps), p_[i]) : mu_newton;
         mu_max = std::max(mu_max, mu_i);
-        mu_[i] = mu_i;
-        tau_[i] = eps.scaled(mu_i);
+        mu_[i] = mu_i;  // (no stress kept: the implicit solve takes mu_eq, and nothing reads tau here)
       }
     };
     if (same_eps) finish_row(std::true_type{});

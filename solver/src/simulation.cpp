@@ -51,9 +51,21 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
   if (cfg.neighbors == NeighborStorage::CellScan && cfg.material.viscous())
     throw std::invalid_argument("neighbors = cell_scan needs an inviscid material: the viscous terms walk a stored list");
+  if (!cfg.material.viscous()) {
+    // Only the viscous terms' no-slip velocity reads a wall's normal and depth (particles.hpp).
+    P_.wall_normal = {};
+    P_.wall_depth = {};
+  }
   n_fluid_ = P_.count(Kind::Fluid);
   dt_stats_.min = std::numeric_limits<double>::infinity();
   skin_ = 2.0 * cfg.h() * kSkinFraction;
+  // The float rounding of a position's offset from the domain's corner (x_built_): half an ulp of the largest
+  // extent, 2^-24 of it, per axis; doubled for positions a little outside and for the double sum that undoes
+  // the offset. 3.7e-7 m on the 1.8-m dam-break tank, against a skin of 1.1e-3 m.
+  {
+    const Vec3 ext = cfg.domain.max - cfg.domain.min;
+    built_round_ = 2.0 * std::sqrt(3.0) * std::ldexp(std::max({ext.x, ext.y, ext.z}), -24);
+  }
   viscous_solver_.set_preconditioner(cfg.material.solver_preconditioner);
   viscous_solver_.set_refactor_interval(cfg.material.solver_refactor_interval);
   viscous_solver_.set_blocks(1);  // one factor: 2 blocks cost iterations and gained no time (docs/validation.md)
@@ -65,8 +77,7 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
 
 void Simulation::update_neighbors(bool allow_reorder, bool force) {
   PhaseClock timer{phase_.neighbors};
-  const std::size_t n = P_.size();
-  if (!force && x_built_.size() == n) {
+  if (!force && x_built_.size() == fluid_idx_.size()) {
     // The list stays complete while no pair can have closed in by more than the skin: verlet_list_holds()
     // (neighbor_search.hpp), with the walls fixed. The cell scan keeps the plain rule |d| <= skin/2: it scans
     // within 2h + skin/2 of a point's current position, so each of its partners may have moved skin/2 only.
@@ -74,15 +85,18 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     // predictor, or before the implicit solve), so an implicit run would never renumber after step 0 and its
     // memory order would decay. When a renumbering is due, the limits are halved: the rebuild comes a little
     // early, at a step start.
+    // x_built_ is float: each position there is within built_round_ of the true one, so a pair computed to
+    // have closed in by lim - 2 built_round_ has closed in by lim at most (the rule stays a bound).
     const bool reorder_due = allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval;
-    const double lim = (reorder_due ? 0.5 : 1.0) * skin_;
+    const double lim = (reorder_due ? 0.5 : 1.0) * skin_ - 2.0 * built_round_;
     const std::size_t nf = fluid_idx_.size();
+    const Vec3 o = cfg_.domain.min;
     constexpr double big = std::numeric_limits<double>::infinity();
     double dmax2 = 0, hx = -big, hy = -big, hz = -big, lx = big, ly = big, lz = big;
 #pragma omp parallel for num_threads(threads_) reduction(max : dmax2, hx, hy, hz) reduction(min : lx, ly, lz)
     for (std::size_t f = 0; f < nf; ++f) {
-      const std::size_t i = fluid_idx_[f];
-      const Vec3 d = search_.displacement(P_.x[i], x_built_[i]);
+      const auto& b = x_built_[f];
+      const Vec3 d = search_.displacement(P_.x[fluid_idx_[f]], Vec3{o.x + b[0], o.y + b[1], o.z + b[2]});
       dmax2 = std::max(dmax2, dot(d, d));
       hx = std::max(hx, d.x); hy = std::max(hy, d.y); hz = std::max(hz, d.z);
       lx = std::min(lx, d.x); ly = std::min(ly, d.y); lz = std::min(lz, d.z);
@@ -127,10 +141,13 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
   for (std::size_t i = 0; i < nb; ++i)
     if (bin_mask_[i]) active_.push_back(static_cast<std::uint32_t>(i));
   // The positions the list was built at: the fluid's only (walls do not move, and only the fluid is checked).
-  x_built_.resize(nb);
   const std::size_t nf = fluid_idx_.size();
+  x_built_.resize(nf);
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t f = 0; f < nf; ++f) x_built_[fluid_idx_[f]] = P_.x[fluid_idx_[f]];
+  for (std::size_t f = 0; f < nf; ++f) {
+    const Vec3 r = P_.x[fluid_idx_[f]] - cfg_.domain.min;
+    x_built_[f] = {static_cast<float>(r.x), static_cast<float>(r.y), static_cast<float>(r.z)};
+  }
   ++list_builds_;
 }
 
@@ -161,8 +178,10 @@ void Simulation::reorder_by_cell() {
   permute(P_.mass, order, sd);
   permute(P_.kind, order, sk);
   permute(P_.id, order, su);
-  permute(P_.wall_normal, order, sv);
-  permute(P_.wall_depth, order, sd);
+  if (!P_.wall_normal.empty()) {  // (dropped when inviscid)
+    permute(P_.wall_normal, order, sv);
+    permute(P_.wall_depth, order, sd);
+  }
   if (dv_last_.size() == n_before && dv_numbering_ == numbering_) {
     permute(dv_last_, order, sv);  // the viscous solve's initial guess follows its particles
     if (dv_prev_ok_) permute(dv_prev_, order, sv);
@@ -172,12 +191,10 @@ void Simulation::reorder_by_cell() {
   }
   passive_.resize(P_.size());
   fluid_mask_.resize(P_.size());
-  fluid_f_.resize(P_.size());
   fluid_idx_.clear();
   for (std::size_t i = 0; i < P_.size(); ++i) {
     passive_[i] = P_.kind[i] != Kind::Fluid;
     fluid_mask_[i] = !passive_[i];
-    fluid_f_[i] = passive_[i] ? 0.0 : 1.0;
     if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
   }
   n_fluid_ = fluid_idx_.size();
@@ -185,33 +202,38 @@ void Simulation::reorder_by_cell() {
   ++numbering_;  // the viscous solver's factor, in the old numbering, is now void
 }
 
+double Simulation::pressure(std::size_t i) const {
+  const double r = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
+  return physics::tait_pressure(r, cfg_.rho0, B_, cfg_.gamma);
+}
+
 std::vector<double> Simulation::pressure() const {
   std::vector<double> p(P_.size());
-  for (std::size_t i = 0; i < P_.size(); ++i) {
-    const double r = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
-    p[i] = physics::tait_pressure(r, cfg_.rho0, B_, cfg_.gamma);
-  }
+  for (std::size_t i = 0; i < P_.size(); ++i) p[i] = pressure(i);
   return p;
 }
 
+// A boundary particle's mu_eq is never used (and not always evaluated): 0. The fluid always takes part.
+double Simulation::viscosity(std::size_t i) const {
+  return mu_.size() == P_.size() && P_.is_fluid(i) ? mu_[i] : 0.0;
+}
+
 std::vector<double> Simulation::viscosity() const {
-  std::vector<double> mu(P_.size(), 0.0);
-  if (mu_.size() == P_.size())
-    for (const std::uint32_t i : active_)
-      if (P_.is_fluid(i)) mu[i] = mu_[i];  // a boundary particle's mu_eq is never used (not always evaluated)
+  std::vector<double> mu(P_.size());
+  for (std::size_t i = 0; i < P_.size(); ++i) mu[i] = viscosity(i);
   return mu;
 }
 
-double Simulation::mean_neighbors() const {
+double Simulation::mean_neighbors() {
   const double r2 = 4.0 * kernel_.h() * kernel_.h();
   if (cfg_.neighbors == NeighborStorage::CellScan && n_fluid_ > 0) {
+    // The scan at the positions as they are now (it held the last evaluation's; the next evaluation refreshes
+    // it again). A scan of its own would cost 13 B per particle, at the end of a run, its memory peak.
     std::vector<std::uint32_t> buf(scan_.capacity());
-    CellScan scan(2.0 * kernel_.h());  // positions as they are now (scan_ holds the last evaluation's)
-    scan.rebin(search_, fluid_mask_);
-    scan.refresh(P_.x, 1);
+    scan_.refresh(P_.x, threads_);
     std::size_t s = 0;
     for (const std::uint32_t i : fluid_idx_) {
-      const std::size_t m = scan.neighbors(i, P_.x[i], false, buf.data());
+      const std::size_t m = scan_.neighbors(i, P_.x[i], false, buf.data());
       for (std::size_t k = 0; k < m; ++k) {
         const Vec3 d = search_.displacement(P_.x[i], P_.x[buf[k]]);
         s += dot(d, d) < r2;
@@ -251,7 +273,7 @@ bool Simulation::step() {
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid_idx_[f];
     vmax = std::max(vmax, norm(P_.v[i]));
-    amax = std::max(amax, norm(acc_[i]));
+    amax = std::max(amax, norm(accel(i)));
   }
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
@@ -272,35 +294,47 @@ bool Simulation::step() {
 
   // Predictor (eq 36-37): half step with the rates at t^n.
   // Only the particles taking part are saved and advanced (skipped boundary particles do not change).
-  x0_.resize(n); v0_.resize(n); rho0_.resize(n);
+  // Density for everyone taking part, by index; positions and velocities for the fluid, by fluid slot.
+  x0_.resize(nf); v0_.resize(nf); rho0_.resize(n);
   const double hdt = 0.5 * dt;
   std::size_t na = active_.size();
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    x0_[i] = P_.x[i]; v0_[i] = P_.v[i]; rho0_[i] = P_.rho[i];
-    P_.rho[i] = rho0_[i] + hdt * drho_[i];
-    if (!P_.is_fluid(i)) continue;
-    P_.x[i] = search_.wrap(x0_[i] + hdt * v0_[i]);
-    P_.v[i] = v0_[i] + hdt * acc_[i];
+#pragma omp parallel num_threads(threads_)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = 0; a < na; ++a) {
+      const std::size_t i = active_[a];
+      rho0_[i] = P_.rho[i];
+      P_.rho[i] = rho0_[i] + hdt * drho_[i];
+    }
+#pragma omp for schedule(static) nowait
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid_idx_[f];
+      x0_[f] = P_.x[i]; v0_[f] = P_.v[i];
+      P_.x[i] = search_.wrap(x0_[f] + hdt * v0_[f]);
+      P_.v[i] = v0_[f] + hdt * accel(i);
+    }
   }
   update_neighbors(false);
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
   na = active_.size();  // the set may have grown with the half-step's list
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    const double rho_half = rho0_[i] + hdt * drho_[i];
-    P_.rho[i] = 2.0 * rho_half - rho0_[i];
-    if (!P_.is_fluid(i)) {
-      P_.rho[i] = std::max(P_.rho[i], cfg_.rho0);  // walls never pull (see evaluate())
-      continue;
+#pragma omp parallel num_threads(threads_)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = 0; a < na; ++a) {
+      const std::size_t i = active_[a];
+      const double rho_half = rho0_[i] + hdt * drho_[i];
+      P_.rho[i] = 2.0 * rho_half - rho0_[i];
+      if (passive_[i]) P_.rho[i] = std::max(P_.rho[i], cfg_.rho0);  // walls never pull (see evaluate())
     }
-    const Vec3 v_half = v0_[i] + hdt * acc_[i];
-    const Vec3 x_half = x0_[i] + hdt * v_half;
-    P_.v[i] = 2.0 * v_half - v0_[i];
-    P_.x[i] = search_.wrap(2.0 * x_half - x0_[i]);
+#pragma omp for schedule(static) nowait
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t i = fluid_idx_[f];
+      const Vec3 v_half = v0_[f] + hdt * accel(i);
+      const Vec3 x_half = x0_[f] + hdt * v_half;
+      P_.v[i] = 2.0 * v_half - v0_[f];
+      P_.x[i] = search_.wrap(2.0 * x_half - x0_[f]);
+    }
   }
 
   if (implicit && cfg_.material.viscous() && !viscous_step(dt)) {
@@ -329,7 +363,11 @@ bool Simulation::step() {
 }
 
 void Simulation::restore_step_start() {
-  for (const std::uint32_t i : active_) { P_.x[i] = x0_[i]; P_.v[i] = v0_[i]; P_.rho[i] = rho0_[i]; }
+  for (const std::uint32_t i : active_) P_.rho[i] = rho0_[i];
+  for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
+    P_.x[fluid_idx_[f]] = x0_[f];
+    P_.v[fluid_idx_[f]] = v0_[f];
+  }
 }
 
 // Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)

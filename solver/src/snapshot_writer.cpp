@@ -2,6 +2,8 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <mutex>
 #include <stdexcept>
 #include <utility>
@@ -82,48 +84,66 @@ void scalar_attr(hid_t obj, const char* name, hid_t file_type, hid_t mem_type, T
   check(H5Awrite(attr, mem_type, &value), std::string("write attribute ") + name);
 }
 
-template <class T>
-void dataset(hid_t group, const char* name, hid_t file_type, hid_t mem_type, const std::vector<T>& data,
-             const char* units) {
-  const hsize_t n = data.size();
+// A 1-D dataset of value(k) for k < n, written in pieces of at most kChunk values through one small
+// buffer: a frame's memory does not grow with its particles (whole columns cost ~80 B per particle). value is
+// called once for each k, in increasing order (column() relies on it).
+constexpr hsize_t kChunk = 1 << 16;
+
+template <class T, class F>
+void dataset(hid_t group, const char* name, hid_t file_type, hid_t mem_type, hsize_t n, F value, const char* units) {
   H5Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "dataspace");
   H5Handle ds(H5Dcreate2(group, name, file_type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose,
               std::string("create dataset ") + name);
-  if (n > 0) check(H5Dwrite(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), std::string("write ") + name);
+  std::vector<T> buf(static_cast<std::size_t>(std::min(n, kChunk)));
+  for (hsize_t k0 = 0; k0 < n; k0 += kChunk) {
+    const hsize_t m = std::min(kChunk, n - k0);
+    for (hsize_t q = 0; q < m; ++q) buf[q] = value(static_cast<std::size_t>(k0 + q));
+    H5Handle mem(H5Screate_simple(1, &m, nullptr), H5Sclose, "memory dataspace");
+    check(H5Sselect_hyperslab(space, H5S_SELECT_SET, &k0, nullptr, &m, nullptr), std::string("select ") + name);
+    check(H5Dwrite(ds, mem_type, mem, space, H5P_DEFAULT, buf.data()), std::string("write ") + name);
+  }
   if (units) string_attr(ds, "units", units);
 }
 
-// The per-particle columns of one selection (fluid only, boundary only, or all).
-struct Columns {
-  std::vector<double> x, y, z, vx, vy, vz, rho, p, mu;
-  std::vector<std::uint8_t> kind;
-  std::vector<std::uint32_t> id;
-};
-
-template <class Pred>
-Columns select(const Particles& P, const std::vector<double>& pressure, const std::vector<double>& mu, Pred keep) {
-  Columns c;
-  for (std::size_t i = 0; i < P.size(); ++i) {
-    if (!keep(P.kind[i])) continue;
-    c.x.push_back(P.x[i].x); c.y.push_back(P.x[i].y); c.z.push_back(P.x[i].z);
-    c.vx.push_back(P.v[i].x); c.vy.push_back(P.v[i].y); c.vz.push_back(P.v[i].z);
-    c.rho.push_back(P.rho[i]);
-    if (!pressure.empty()) c.p.push_back(pressure[i]);
-    if (!mu.empty()) c.mu.push_back(mu[i]);
-    c.kind.push_back(static_cast<std::uint8_t>(P.kind[i]));
-    c.id.push_back(P.id[i]);
+// The particles of one selection (fluid only, boundary only, or all), in index order: keep(kind), and how many.
+struct Selection {
+  const Particles& P;
+  bool (*keep)(Kind, bool all);
+  bool all;
+  std::size_t count() const {
+    std::size_t m = 0;
+    for (const Kind k : P.kind) m += keep(k, all);
+    return m;
   }
-  return c;
+};
+bool keep_boundary(Kind k, bool) { return k != Kind::Fluid; }
+bool keep_fluid_or_all(Kind k, bool all) { return all || k == Kind::Fluid; }
+
+// Dataset `name` of field(i) over the selected particles i. dataset() asks for its values in order, so the
+// next selected particle is found by walking on from the last one (no index list per particle).
+template <class T, class F>
+void column(hid_t g, const char* name, hid_t file_type, hid_t mem_type, const Selection& sel, std::size_t count,
+            F field, const char* units) {
+  std::size_t i = 0;
+  const auto next = [&](std::size_t) {
+    while (!sel.keep(sel.P.kind[i], sel.all)) ++i;
+    return field(i++);
+  };
+  dataset<T>(g, name, file_type, mem_type, count, next, units);
 }
 
-void write_positions(hid_t g, const Columns& c) {
-  dataset(g, "x", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.x, "m");
-  dataset(g, "y", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.y, "m");
-  dataset(g, "z", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.z, "m");
+void write_positions(hid_t g, const Selection& s, std::size_t m) {
+  const Particles& P = s.P;
+  column<double>(g, "x", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].x; }, "m");
+  column<double>(g, "y", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].y; }, "m");
+  column<double>(g, "z", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].z; }, "m");
 }
-void write_ids(hid_t g, const Columns& c) {
-  dataset(g, "kind", H5T_STD_U8LE, H5T_NATIVE_UINT8, c.kind, nullptr);
-  dataset(g, "id", H5T_STD_U32LE, H5T_NATIVE_UINT32, c.id, nullptr);
+void write_ids(hid_t g, const Selection& s, std::size_t m) {
+  const Particles& P = s.P;
+  column<std::uint8_t>(g, "kind", H5T_STD_U8LE, H5T_NATIVE_UINT8, s, m,
+                       [&](std::size_t i) { return static_cast<std::uint8_t>(P.kind[i]); }, nullptr);
+  column<std::uint32_t>(g, "id", H5T_STD_U32LE, H5T_NATIVE_UINT32, s, m, [&](std::size_t i) { return P.id[i]; },
+                        nullptr);
 }
 
 }  // namespace
@@ -169,30 +189,43 @@ void SnapshotWriter::append(double time_s, const Particles& P, const std::vector
   if (!mu_eq_Pa_s.empty() && mu_eq_Pa_s.size() != P.size())
     throw std::invalid_argument("SnapshotWriter::append: mu_eq has " + std::to_string(mu_eq_Pa_s.size()) +
                                 " values for " + std::to_string(P.size()) + " particles");
+  ParticleField p, mu;
+  if (!pressure_Pa.empty()) p = [&](std::size_t i) { return pressure_Pa[i]; };
+  if (!mu_eq_Pa_s.empty()) mu = [&](std::size_t i) { return mu_eq_Pa_s[i]; };
+  append(time_s, P, p, mu);
+}
+
+void SnapshotWriter::append(double time_s, const Particles& P, const ParticleField& pressure_Pa,
+                            const ParticleField& mu_eq_Pa_s) {
+  if (!impl_ || impl_->file.get() < 0) throw std::logic_error("SnapshotWriter::append after close()");
   H5Scope scope;
   const hid_t f = impl_->file;
   if (!options_.boundary_every_frame && !boundary_written_) {
-    const Columns b = select(P, {}, {}, [](Kind k) { return k != Kind::Fluid; });
+    const Selection b{P, keep_boundary, false};
+    const std::size_t m = b.count();
     H5Handle g(H5Gcreate2(f, "Boundary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group Boundary");
-    write_positions(g, b);
-    write_ids(g, b);
+    write_positions(g, b, m);
+    write_ids(g, b, m);
     boundary_written_ = true;
   }
-  const bool all = options_.boundary_every_frame;
-  const Columns c = select(P, pressure_Pa, mu_eq_Pa_s, [all](Kind k) { return all || k == Kind::Fluid; });
+  const Selection c{P, keep_fluid_or_all, options_.boundary_every_frame};
+  const std::size_t m = c.count();
   const std::string name = "Step#" + std::to_string(frames_);
   H5Handle g(H5Gcreate2(f, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group " + name);
   scalar_attr<double>(g, "Time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time_s);
   scalar_attr<double>(g, "TimeValue", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time_s);  // ParaView's H5Part reader
   scalar_attr<long long>(g, "Step", H5T_STD_I64LE, H5T_NATIVE_LLONG, static_cast<long long>(frames_));
-  write_positions(g, c);
-  dataset(g, "vx", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.vx, "m/s");
-  dataset(g, "vy", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.vy, "m/s");
-  dataset(g, "vz", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.vz, "m/s");
-  dataset(g, "rho", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.rho, "kg/m^3");
-  if (!pressure_Pa.empty()) dataset(g, "p", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.p, "Pa");
-  if (!mu_eq_Pa_s.empty()) dataset(g, "mu_eq", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c.mu, "Pa s");
-  write_ids(g, c);
+  write_positions(g, c, m);
+  const auto f64 = [&](const char* ds, auto field, const char* units) {
+    column<double>(g, ds, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c, m, field, units);
+  };
+  f64("vx", [&](std::size_t i) { return P.v[i].x; }, "m/s");
+  f64("vy", [&](std::size_t i) { return P.v[i].y; }, "m/s");
+  f64("vz", [&](std::size_t i) { return P.v[i].z; }, "m/s");
+  f64("rho", [&](std::size_t i) { return P.rho[i]; }, "kg/m^3");
+  if (pressure_Pa) f64("p", [&](std::size_t i) { return pressure_Pa(i); }, "Pa");
+  if (mu_eq_Pa_s) f64("mu_eq", [&](std::size_t i) { return mu_eq_Pa_s(i); }, "Pa s");
+  write_ids(g, c, m);
   g.reset();
   check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flush");
   ++frames_;

@@ -36,11 +36,16 @@ void StabilityMonitor::warn(const std::string& quantity, double value, double li
 void StabilityMonitor::sample(const Particles& P, double time, std::int64_t step) {
   const Vec3 g = cfg_.gravity;
   const std::size_t n = P.size();
+  // The axes on which a periodic wrap would look like a jump in potential energy: periodic, with gravity along.
+  int wrap_axis[3];
+  std::size_t nw = 0;
+  for (int a = 0; a < cfg_.dim; ++a)
+    if (cfg_.periodic[a] && g[a] != 0.0) wrap_axis[nw++] = a;
   if (!started_) {
     std::uint32_t top = 0;
     for (std::size_t i = 0; i < n; ++i) top = std::max(top, P.id[i]);
     e_prev_.assign(static_cast<std::size_t>(top) + 1, 0.0);
-    x_prev_.assign(static_cast<std::size_t>(top) + 1, Vec3{});
+    x_wrap_.assign((static_cast<std::size_t>(top) + 1) * nw, 0.0);
   }
   // Energy change since the last sample, particle by particle (every particle present now was present then:
   // particles only ever leave).
@@ -52,22 +57,22 @@ void StabilityMonitor::sample(const Particles& P, double time, std::int64_t step
     const double rho = fluid ? P.rho[i] : std::max(P.rho[i], cfg_.rho0);  // walls as the EOS sees them
     const double u = P.mass[i] * elastic_energy(rho);
     const double k = fluid ? 0.5 * P.mass[i] * dot(P.v[i], P.v[i]) : 0.0;
+    const double pe = fluid ? -P.mass[i] * dot(g, P.x[i]) : 0.0;  // PE = -m g.x; walls do not move
     const std::uint32_t id = P.id[i];
+    double* xw = x_wrap_.data() + static_cast<std::size_t>(id) * nw;
     if (started_) {
-      dE += k + u - e_prev_[id];
-      if (fluid) {
-        Vec3 d = P.x[i] - x_prev_[id];
-        for (int a = 0; a < cfg_.dim; ++a)
-          if (cfg_.periodic[a]) {
-            const double L = cfg_.domain.max[a] - cfg_.domain.min[a];
-            d[a] -= L * std::round(d[a] / L);
-          }
-        dE -= P.mass[i] * dot(g, d);  // PE = -m g.x
-      }
+      dE += k + u + pe - e_prev_[id];
+      if (fluid)
+        for (std::size_t q = 0; q < nw; ++q) {
+          // The move is the minimum image of the coordinate's change: a wrap by L took m g_a L of PE away.
+          const int a = wrap_axis[q];
+          const double L = cfg_.domain.max[a] - cfg_.domain.min[a];
+          dE += P.mass[i] * g[a] * L * std::round((P.x[i][a] - xw[q]) / L);
+        }
     }
     finite = finite && std::isfinite(k) && std::isfinite(u) && isfinite(P.x[i]);
-    e_prev_[id] = k + u;
-    x_prev_[id] = P.x[i];
+    e_prev_[id] = k + u + pe;
+    for (std::size_t q = 0; q < nw; ++q) xw[q] = P.x[i][wrap_axis[q]];
     ke += k;
     u_total += u;
     if (fluid) {

@@ -1,5 +1,6 @@
 #include "snowsph/vtk_writer.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -9,18 +10,29 @@
 namespace snowsph {
 namespace {
 
-struct Array {
-  std::string name, type;
+// Values pass to the file through a buffer of this many, so that a frame costs a few hundred kB of memory
+// whatever its size (a whole-frame copy was ~100 B per particle at 10^6, above the step's own peak).
+constexpr std::size_t kChunk = 1 << 16;
+
+// One appended array: its name and VTK type, and its length in values (components included).
+struct ArrayHead {
+  const char* name;
+  const char* type;
   int components;
-  std::vector<char> bytes;
+  std::size_t bytes;
 };
 
-template <class T>
-Array make_array(std::string name, std::string type, int components, const std::vector<T>& data) {
-  Array a{std::move(name), std::move(type), components, {}};
-  a.bytes.resize(data.size() * sizeof(T));
-  std::memcpy(a.bytes.data(), data.data(), a.bytes.size());
-  return a;
+// Writes one appended block: the UInt64 byte count, then value(k) for k < count, as T.
+template <class T, class F>
+void blob(std::ofstream& out, std::size_t count, F value) {
+  const std::uint64_t len = count * sizeof(T);
+  out.write(reinterpret_cast<const char*>(&len), sizeof len);
+  std::vector<T> buf(std::min(count, kChunk));
+  for (std::size_t k0 = 0; k0 < count; k0 += kChunk) {
+    const std::size_t m = std::min(kChunk, count - k0);
+    for (std::size_t q = 0; q < m; ++q) buf[q] = value(k0 + q);
+    out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(m * sizeof(T)));
+  }
 }
 
 void commit(const std::filesystem::path& tmp, const std::filesystem::path& file) {
@@ -32,35 +44,27 @@ void commit(const std::filesystem::path& tmp, const std::filesystem::path& file)
 }  // namespace
 
 void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure) {
+  write_vtp(file, P, [&](std::size_t i) { return i < pressure.size() ? pressure[i] : 0.0; });
+}
+
+void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure) {
   const std::size_t n = P.size();
-  std::vector<float> pts(3 * n), vel(3 * n), rho(n), prs(n);
-  std::vector<std::uint8_t> kind(n);
-  std::vector<std::int64_t> conn(n), offs(n);
-  std::vector<std::uint32_t> id(P.id.begin(), P.id.end());
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int a = 0; a < 3; ++a) { pts[3 * i + a] = static_cast<float>(P.x[i][a]); vel[3 * i + a] = static_cast<float>(P.v[i][a]); }
-    rho[i] = static_cast<float>(P.rho[i]);
-    prs[i] = i < pressure.size() ? static_cast<float>(pressure[i]) : 0.0f;
-    kind[i] = static_cast<std::uint8_t>(P.kind[i]);
-    conn[i] = static_cast<std::int64_t>(i);
-    offs[i] = static_cast<std::int64_t>(i + 1);
-  }
-  std::vector<Array> point_data;
-  point_data.push_back(make_array("velocity", "Float32", 3, vel));
-  point_data.push_back(make_array("density", "Float32", 1, rho));
-  point_data.push_back(make_array("pressure", "Float32", 1, prs));
-  point_data.push_back(make_array("kind", "UInt8", 1, kind));
-  point_data.push_back(make_array("id", "UInt32", 1, id));
-  const Array points = make_array("Points", "Float32", 3, pts);
-  const Array connectivity = make_array("connectivity", "Int64", 1, conn);
-  const Array offsets = make_array("offsets", "Int64", 1, offs);
+  // The header announces each block's offset, so the sizes come first; the blocks below follow this order.
+  const ArrayHead point_data[] = {{"velocity", "Float32", 3, 3 * n * sizeof(float)},
+                                  {"density", "Float32", 1, n * sizeof(float)},
+                                  {"pressure", "Float32", 1, n * sizeof(float)},
+                                  {"kind", "UInt8", 1, n * sizeof(std::uint8_t)},
+                                  {"id", "UInt32", 1, n * sizeof(std::uint32_t)}};
+  const ArrayHead points{"Points", "Float32", 3, 3 * n * sizeof(float)};
+  const ArrayHead connectivity{"connectivity", "Int64", 1, n * sizeof(std::int64_t)};
+  const ArrayHead offsets{"offsets", "Int64", 1, n * sizeof(std::int64_t)};
 
   std::ostringstream xml;
   std::uint64_t offset = 0;
-  auto data_array = [&](const Array& a) {
+  auto data_array = [&](const ArrayHead& a) {
     xml << "        <DataArray type=\"" << a.type << "\" Name=\"" << a.name << "\" NumberOfComponents=\""
         << a.components << "\" format=\"appended\" offset=\"" << offset << "\"/>\n";
-    offset += sizeof(std::uint64_t) + a.bytes.size();
+    offset += sizeof(std::uint64_t) + a.bytes;
   };
   xml << "<?xml version=\"1.0\"?>\n"
       << "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
@@ -82,15 +86,14 @@ void write_vtp(const std::filesystem::path& file, const Particles& P, const std:
     if (!out) throw std::runtime_error("cannot write " + tmp.string());
     const std::string head = xml.str();
     out.write(head.data(), static_cast<std::streamsize>(head.size()));
-    auto blob = [&](const Array& a) {
-      const std::uint64_t len = a.bytes.size();
-      out.write(reinterpret_cast<const char*>(&len), sizeof len);
-      out.write(a.bytes.data(), static_cast<std::streamsize>(a.bytes.size()));
-    };
-    for (const auto& a : point_data) blob(a);
-    blob(points);
-    blob(connectivity);
-    blob(offsets);
+    blob<float>(out, 3 * n, [&](std::size_t k) { return static_cast<float>(P.v[k / 3][static_cast<int>(k % 3)]); });
+    blob<float>(out, n, [&](std::size_t i) { return static_cast<float>(P.rho[i]); });
+    blob<float>(out, n, [&](std::size_t i) { return pressure ? static_cast<float>(pressure(i)) : 0.0f; });
+    blob<std::uint8_t>(out, n, [&](std::size_t i) { return static_cast<std::uint8_t>(P.kind[i]); });
+    blob<std::uint32_t>(out, n, [&](std::size_t i) { return P.id[i]; });
+    blob<float>(out, 3 * n, [&](std::size_t k) { return static_cast<float>(P.x[k / 3][static_cast<int>(k % 3)]); });
+    blob<std::int64_t>(out, n, [](std::size_t i) { return static_cast<std::int64_t>(i); });
+    blob<std::int64_t>(out, n, [](std::size_t i) { return static_cast<std::int64_t>(i + 1); });
     out << "\n  </AppendedData>\n</VTKFile>\n";
     if (!out) throw std::runtime_error("write failed: " + tmp.string());
   }

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "scene_fixture.hpp"
+#include "snowsph/snapshot_writer.hpp"
 #include "snowsph/summary_json.hpp"
 #include "snowsph/vtk_writer.hpp"
 
@@ -53,6 +54,50 @@ void check_vtp(const std::string& text, std::size_t expect_points) {
 }
 }  // namespace
 
+// A frame larger than the writer's buffer (65,536 values) goes out in pieces: each appended block holds every
+// particle's value where the header says, across the pieces (the values encode the particle).
+TEST(Outputs, VtpLargerThanTheWriteBufferHoldsEveryValue) {
+  const std::size_t n = 70001;  // velocity and points: 3 n values, over 3 pieces
+  Particles P;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double q = static_cast<double>(i);
+    P.add({q, -q, 0.5 * q}, {2 * q, 0, -q}, 1000 + q, 0.1, i % 2 ? Kind::Wall : Kind::Fluid);
+  }
+  const auto dir = temp_dir("vtp-big");
+  write_vtp(dir / "f.vtp", P, [](std::size_t i) { return 3.0 * static_cast<double>(i); });
+  const std::string text = slurp(dir / "f.vtp");
+  check_vtp(text, n);
+  const std::size_t data = text.find('_', text.find("<AppendedData")) + 1;
+  // The block of array `name`: its values start 8 bytes (the UInt64 length) after its offset.
+  auto block = [&](const std::string& name) {
+    std::smatch m;
+    EXPECT_TRUE(std::regex_search(text, m, std::regex("Name=\"" + name + "\"[^>]*offset=\"(\\d+)\"")));
+    return text.data() + data + std::stoul(m[1]) + sizeof(std::uint64_t);
+  };
+  const char* vel = block("velocity");
+  const char* pts = block("Points");
+  const char* prs = block("pressure");
+  const char* ids = block("id");
+  const char* kinds = block("kind");
+  const char* offs = block("offsets");
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    float v[3], x[3], p;
+    std::uint32_t id;
+    std::int64_t off;
+    std::memcpy(v, vel + 12 * i, 12);
+    std::memcpy(x, pts + 12 * i, 12);
+    std::memcpy(&p, prs + 4 * i, 4);
+    std::memcpy(&id, ids + 4 * i, 4);
+    std::memcpy(&off, offs + 8 * i, 8);
+    const float q = static_cast<float>(i);
+    bad += v[0] != 2 * q || v[2] != -q || x[0] != q || x[1] != -q || x[2] != 0.5f * q || p != 3 * q || id != i ||
+           static_cast<std::uint8_t>(kinds[i]) != (i % 2) || off != static_cast<std::int64_t>(i + 1);
+  }
+  EXPECT_EQ(bad, 0u);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
   const Scene s = snowsph::test::load_scene("dambreak-2d.json", {{"end_time", 0.02},
                                                                  {"resolution", {{"dx", 0.05715 / 10}}},
@@ -70,6 +115,11 @@ TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
     EXPECT_NE(pvd.find(f), std::string::npos);
     check_vtp(slurp(dir / f), res.fluid_particles + res.boundary_particles);
   }
+  // Water is inviscid: its snapshots carry pressure and no mu_eq (docs/output-format.md: only for materials
+  // that compute it).
+  const SnapshotFrame fr = read_snapshot_frame(dir / "snapshots.h5", 1);
+  EXPECT_EQ(fr.p.size(), res.fluid_particles);
+  EXPECT_TRUE(fr.mu_eq.empty());
   const std::string csv = slurp(dir / "series.csv");
   EXPECT_EQ(csv.rfind("t_s,dt_s,steps,kinetic_energy_J,max_speed_m_s,density_ratio_min,density_ratio_max,front_m,front_Z", 0), 0u);
   const auto summary = nlohmann::json::parse(slurp(dir / "summary.json"));

@@ -163,12 +163,59 @@ TEST(Snapshot, ThreeFramesReopenWithTheHdf5CApi) {
   EXPECT_THROW(read_snapshot_frame(file, 3), std::runtime_error);
 }
 
+// A frame larger than the writer's buffer (65,536 values) goes out in pieces, pulled value by value; fluid and
+// boundary interleave, so the fluid-only step and the boundary group each walk the particles across pieces.
+// Every value encodes its particle, exactly (no rounding, no FMA contraction): a piece written at the wrong
+// offset, or a skipped particle, shows.
+TEST(Snapshot, FramesLargerThanTheWriteBufferGoOutWhole) {
+  const auto dir = temp_dir("h5-big");
+  const auto file = dir / "snapshots.h5";
+  const std::size_t n = 150001;  // 2 full pieces of fluid and a part, about 1 of boundary
+  Particles p;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double q = static_cast<double>(i);
+    p.add({q, 2 * q, 3 * q}, {-q, 0.5 * q, q / 1024}, 1000 + q / 1024, 0.1, i % 3 == 2 ? Kind::Wall : Kind::Fluid);
+  }
+  {
+    SnapshotWriter w(file, "{}", 3);
+    w.append(0.5, p, [](std::size_t i) { return 7.0 * static_cast<double>(i); },
+             [](std::size_t i) { return 0.25 * static_cast<double>(i); });
+    w.close();
+  }
+  const SnapshotFrame fr = read_snapshot_frame(file, 0);
+  ASSERT_EQ(fr.id.size(), 100001u);
+  ASSERT_EQ(fr.x.size(), fr.id.size());
+  ASSERT_EQ(fr.p.size(), fr.id.size());
+  ASSERT_EQ(fr.mu_eq.size(), fr.id.size());
+  std::size_t bad = 0;
+  for (std::size_t k = 0; k < fr.id.size(); ++k) {
+    const std::size_t i = fr.id[k];  // ids are the particle indices here
+    const double q = static_cast<double>(i);
+    bad += i % 3 == 2 || (k > 0 && fr.id[k] <= fr.id[k - 1]) || fr.kind[k] != 0 || fr.x[k].x != q ||
+           fr.x[k].z != 3 * q || fr.v[k].y != 0.5 * q || fr.rho[k] != 1000 + q / 1024 || fr.p[k] != 7.0 * q ||
+           fr.mu_eq[k] != 0.25 * q;
+  }
+  EXPECT_EQ(bad, 0u);
+  EXPECT_EQ(fr.id.back(), n - 1);
+  const hid_t fid = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(fid, 0);
+  const hid_t b = H5Gopen2(fid, "Boundary", H5P_DEFAULT);
+  ASSERT_GE(b, 0);
+  const std::vector<double> by = read_doubles(b, "y");
+  ASSERT_EQ(by.size(), 50000u);
+  for (std::size_t k = 0; k < by.size(); ++k) bad += by[k] != 2.0 * static_cast<double>(3 * k + 2);
+  EXPECT_EQ(bad, 0u);
+  H5Gclose(b);
+  H5Fclose(fid);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Snapshot, BoundaryEveryFrameWritesAllParticlesWithKind) {
   const auto dir = temp_dir("h5all");
   const auto file = dir / "s.h5";
   SnapshotWriter w(file, "{}", 2, SnapshotOptions{true});
   const Particles p = make_particles(0);
-  w.append(0.0, p, {}, {});
+  w.append(0.0, p, std::vector<double>{}, std::vector<double>{});
   w.close();
   const SnapshotFrame fr = read_snapshot_frame(file, 0);
   ASSERT_EQ(fr.x.size(), 7u);
@@ -205,7 +252,7 @@ TEST(Snapshot, BadInputsThrow) {
   EXPECT_THROW(w.append(0.0, p, std::vector<double>(3, 0.0), {}), std::invalid_argument);
   EXPECT_THROW(w.append(0.0, p, {}, std::vector<double>(2, 0.0)), std::invalid_argument);
   w.close();
-  EXPECT_THROW(w.append(0.0, p, {}, {}), std::logic_error);
+  EXPECT_THROW(w.append(0.0, p, std::vector<double>{}, std::vector<double>{}), std::logic_error);
   EXPECT_THROW(count_snapshot_frames(dir / "missing.h5"), std::runtime_error);
   EXPECT_THROW(SnapshotWriter(dir / "no-such-dir" / "s.h5", "{}", 3), std::runtime_error);
 }

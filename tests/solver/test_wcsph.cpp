@@ -135,6 +135,22 @@ TEST(Simulation, ResultsIndependentOfThreadCount) {
   }
 }
 
+// A scene pays only for what it uses: the walls' normal and depth serve the viscous terms' no-slip velocity
+// alone, so an inviscid simulation drops them (32 B per particle) and a viscous one keeps one per particle.
+TEST(Simulation, OnlyViscousRunsKeepWallNormals) {
+  const Scene water = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}}});
+  Simulation w(water.solver, build_particles(water.solver, water.geometry), 1);
+  EXPECT_TRUE(w.particles().wall_normal.empty());
+  EXPECT_TRUE(w.particles().wall_depth.empty());
+  for (int k = 0; k < 30; ++k) ASSERT_TRUE(w.step());  // a renumbering included (every 25 steps)
+  EXPECT_TRUE(w.particles().wall_normal.empty());
+  const Scene snow = load_scene("incline-60-2d.json");
+  ASSERT_TRUE(snow.solver.material.viscous());
+  Simulation v(snow.solver, build_particles(snow.solver, snow.geometry), 1);
+  EXPECT_EQ(v.particles().wall_normal.size(), v.particles().size());
+  EXPECT_EQ(v.particles().wall_depth.size(), v.particles().size());
+}
+
 TEST(Simulation, UnstableRunStopsWithDiagnosticAndFiniteState) {
   // A density bound no flow can keep: the run must stop with the bound named, and keep the last good state.
   const Scene s = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}},

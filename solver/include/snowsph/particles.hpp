@@ -1,12 +1,18 @@
 // Particle state in structure-of-arrays form. Fluid (snow/water) and boundary particles live in one set so a
 // single neighbour search serves both; `kind` tells them apart.
 #pragma once
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "snowsph/vec.hpp"
 
 namespace snowsph {
+
+// A value per particle, by index: how the writers take a field they may pull as they write (no copy per
+// particle: at 10^6 particles a frame's copies were more memory than the step's own arrays).
+using ParticleField = std::function<double(std::size_t)>;
 
 enum class Kind : std::uint8_t { Fluid = 0, Wall = 1, Obstacle = 2 };
 
@@ -18,7 +24,8 @@ struct Particles {
   std::vector<Kind> kind;
   std::vector<std::uint32_t> id;   // original index, stable under reordering
   // Wall particles: unit normal of their wall face (towards the fluid) and depth behind the face, m; used to
-  // extrapolate no-slip velocities for the viscous terms (Morris, Fox & Zhu 1997). Zero for fluid.
+  // extrapolate no-slip velocities for the viscous terms (Morris, Fox & Zhu 1997). Zero for fluid. A
+  // Simulation of an inviscid material drops both (no term reads them; 32 B per particle): empty there.
   std::vector<Vec3> wall_normal;
   std::vector<double> wall_depth;
 

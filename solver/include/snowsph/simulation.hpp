@@ -50,7 +50,12 @@ class Simulation {
   bool step();
   // Rates (continuity, momentum) at the current state, without advancing; for benchmarks and tests.
   void compute_rates() { evaluate(); }
-  const std::vector<Vec3>& acceleration() const { return acc_; }
+  // Particle i's acceleration from the last evaluation, m/s^2 (0 for boundary particles).
+  Vec3 acceleration(std::size_t i) const {
+    if (!acc_in_pairs_) return acc_[i];
+    if (passive_[i]) return Vec3{};
+    return accel(i);
+  }
   const std::vector<double>& density_rate() const { return drho_; }
 
   double time() const { return t_; }
@@ -63,8 +68,10 @@ class Simulation {
   // Pressure of every particle from its density (eq 29; walls floored at rho0), Pa. Computed on demand for
   // outputs: the step itself only evaluates the particles it needs.
   std::vector<double> pressure() const;
+  double pressure(std::size_t i) const;
   // mu_eq of every particle at the last evaluation (0 where not evaluated, or inviscid), Pa s.
   std::vector<double> viscosity() const;
+  double viscosity(std::size_t i) const;
   int threads() const { return threads_; }
   std::size_t fluid_count() const { return n_fluid_; }
   // Fluid removed by the scene's loss rule (fell off the flume): count and mass, kg.
@@ -75,7 +82,7 @@ class Simulation {
   std::size_t active_boundary() const { return active_.size() - n_fluid_; }
   std::int64_t active_boundary_sum() const { return active_boundary_sum_; }
   std::size_t active_boundary_max() const { return active_boundary_max_; }
-  double mean_neighbors() const;  // over fluid particles within 2h (not counting the list's skin)
+  double mean_neighbors();  // over fluid particles within 2h (not counting the list's skin)
   std::int64_t neighbor_list_builds() const { return list_builds_; }
 
   // Diagnostics over fluid particles.
@@ -142,7 +149,10 @@ class Simulation {
   // Verlet list: pairs closer than 2h + skin, reused until some pair may have closed in by the skin. Every
   // pair within 2h is then in the list; the extra ones have W = grad W = 0 and contribute nothing.
   double skin_;
-  std::vector<Vec3> x_built_;
+  // Per fluid slot (fluid_idx_): the position at the last build, as its offset from the domain's min corner in
+  // float (12 B, not 24: the check only needs it to within built_round_, m); walls do not move.
+  std::vector<std::array<float, 3>> x_built_;
+  double built_round_ = 0;
   std::int64_t last_reorder_step_ = -1'000'000;
   std::uint64_t numbering_ = 0;  // counts renumberings (the viscous solver refactors on a change)
   std::int64_t list_builds_ = 0;
@@ -151,13 +161,14 @@ class Simulation {
   // order; the fluid alone (for the viscous solve); which ones are binned in the grid.
   std::vector<std::uint32_t> active_, fluid_idx_;
   std::vector<std::uint8_t> fluid_mask_, bin_mask_, previous_mask_;  // fluid_mask_ set with passive_
-  std::vector<double> fluid_f_;  // 1 for fluid, 0 for boundary: a mask the vectorised pair loops can load
   std::int64_t active_boundary_sum_ = 0;
   std::size_t active_boundary_max_ = 0;
   std::size_t lost_count_ = 0;
   double lost_mass_ = 0;
-  std::vector<double> p_, drho_;
-  std::vector<double> rho_eff_, p_rho2_;  // density as the EOS saw it (walls floored at rho0), P/rho^2
+  std::vector<double> drho_;
+  // Pressure, the density as the EOS saw it (walls floored at rho0) and P/rho^2: only where read after the
+  // evaluation (evaluate()), else empty.
+  std::vector<double> p_, rho_eff_, p_rho2_;
   // The fields the one-pass loop reads of a partner, one cache line of 16 floats per particle (rates_fused.cpp,
   // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag, rho_eff, rho - rho0, P/rho^2, wall normal (3),
   // wall depth, m/rho_eff. Written by evaluate() for the particles taking part; the pair loops copy a row's
@@ -167,7 +178,18 @@ class Simulation {
   std::vector<std::vector<detail::Record>> row_scratch_;  // 16 fields and the pair weights, stride floats each
   std::size_t scratch_stride_ = 0;
   std::int64_t scratch_build_ = -1;
+  // The acceleration: the two-pass loops (rates.cpp) keep it in double; the one-pass loop keeps its float
+  // sum over the pairs (12 B per particle, not 24) and gravity is added in double where it is read, as the
+  // loop itself did before: the same value to the bit (accel()).
   std::vector<Vec3> acc_;
+  std::vector<std::array<float, 3>> acc_pairs_;
+  bool acc_in_pairs_ = false;
+  Vec3 accel(std::size_t i) const {
+    if (!acc_in_pairs_) return acc_[i];
+    const auto& a = acc_pairs_[i];
+    const Vec3 g = cfg_.gravity;
+    return Vec3{double{a[0]} + g.x, double{a[1]} + g.y, double{a[2]} + g.z};
+  }
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
@@ -184,6 +206,8 @@ class Simulation {
   SolveStats solve_stats_;
   PhaseTimes phase_;
   double mu_max_ = 0;
+  // The state at the step's start: positions and velocities per fluid slot (fluid_idx_; walls do not move),
+  // density per particle (walls' change).
   std::vector<Vec3> x0_, v0_;
   std::vector<double> rho0_;
 };

@@ -45,6 +45,9 @@ class SnapshotWriter {
   // pressure_Pa: one value per particle, or empty (no p dataset); mu_eq_Pa_s likewise.
   void append(double time_s, const Particles& p, const std::vector<double>& pressure_Pa,
               const std::vector<double>& mu_eq_Pa_s);
+  // The same with the values pulled as they are written, pressure_Pa(i) and mu_eq_Pa_s(i) (an empty function:
+  // no dataset), so that a frame makes no copy per particle (run_scene()).
+  void append(double time_s, const Particles& p, const ParticleField& pressure_Pa, const ParticleField& mu_eq_Pa_s);
   // Closes the file and renames <file>.partial to <file>. Idempotent.
   void close();
   std::size_t frames() const { return frames_; }

@@ -16,8 +16,8 @@
 //                   last line of defence so that no NaN goes into a summary unnoticed).
 //
 // The energy is accounted per particle (by id) between consecutive samples, over the particles present in
-// both: snow removed by the loss rule takes its energy with it without looking like a gain, and positions
-// are differenced with the periodic minimum image, so a wrap is not a jump in PE.
+// both: snow removed by the loss rule takes its energy with it without looking like a gain, and a
+// coordinate along gravity on a periodic axis is differenced with the minimum image, so a wrap is not a jump in PE.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -81,8 +81,11 @@ class StabilityMonitor {
   SolverConfig cfg_;
   StabilityLimits lim_;
   double c0_, B_;
-  std::vector<double> e_prev_;   // per particle id: kinetic + elastic energy at the last sample, J
-  std::vector<Vec3> x_prev_;     // per particle id: position at the last sample, m
+  // Per particle id, at the last sample: kinetic + elastic + potential energy (-m g.x, fluid only), J; and
+  // the coordinates on the periodic axes that gravity has a component along (none in most scenes), m. The
+  // whole position (24 B per particle) is not kept: the dam break at 10^6 particles needs 8 B.
+  std::vector<double> e_prev_;
+  std::vector<double> x_wrap_;
   bool started_ = false;
   double energy_ = 0, energy_min_ = 0;  // J, relative to the first sample
   double u_max_ = 0;                    // J, largest total elastic energy seen

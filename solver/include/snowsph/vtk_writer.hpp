@@ -12,6 +12,8 @@
 
 namespace snowsph {
 
+// pressure(i), Pa (an empty function writes zeros); the vector form takes pressure[i] (0 past its end).
+void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure);
 void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure);
 
 // entries: (time in s, file name relative to the .pvd's folder).
