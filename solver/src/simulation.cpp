@@ -388,8 +388,8 @@ bool Simulation::viscous_step(double dt) {
   const std::size_t na = active_.size();
   // The fluid's velocities only (walls do not move; on the flume most particles are walls).
   const std::size_t nf = fluid_idx_.size();
-  v_explicit_.resize(P_.size());
-  v_picard_.resize(P_.size());
+  v_explicit_.resize(nf);  // per fluid slot
+  if (outer > 1) v_picard_.resize(nf);
 #pragma omp parallel num_threads(threads_)
   {
 #pragma omp for schedule(static) nowait
@@ -398,7 +398,7 @@ bool Simulation::viscous_step(double dt) {
     rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
   }
 #pragma omp for schedule(static) nowait
-  for (std::size_t f = 0; f < nf; ++f) v_explicit_[fluid_idx_[f]] = P_.v[fluid_idx_[f]];
+  for (std::size_t f = 0; f < nf; ++f) v_explicit_[f] = P_.v[fluid_idx_[f]];
   }
   ViscousSolveStats st;
   auto& s = solve_stats_;
@@ -419,8 +419,8 @@ bool Simulation::viscous_step(double dt) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
       for (std::size_t f = 0; f < nf; ++f) {
         const std::size_t i = fluid_idx_[f];
-        v_picard_[i] = P_.v[i];
-        P_.v[i] = v_explicit_[i];
+        v_picard_[f] = P_.v[i];
+        P_.v[i] = v_explicit_[f];
       }
     }
     // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
@@ -451,7 +451,7 @@ bool Simulation::viscous_step(double dt) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
         for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
           const std::size_t i = fluid_idx_[f];
-          dv_last_[i] = P_.v[i] - v_explicit_[i];
+          dv_last_[i] = P_.v[i] - v_explicit_[f];
         }
       }
     }
@@ -471,7 +471,7 @@ bool Simulation::viscous_step(double dt) {
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : dv2, v2)
       for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
         const std::size_t i = fluid_idx_[f];
-        const Vec3 d = P_.v[i] - v_picard_[i];
+        const Vec3 d = P_.v[i] - v_picard_[f];
         dv2 += dot(d, d);
         v2 += dot(P_.v[i], P_.v[i]);
       }
@@ -493,7 +493,7 @@ bool Simulation::viscous_step(double dt) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
     const std::size_t i = fluid_idx_[f];
-    const Vec3 dv = P_.v[i] - v_explicit_[i];
+    const Vec3 dv = P_.v[i] - v_explicit_[f];
     if (keep_prev) dv_prev_[i] = dv_last_[i];
     if (store_guess) dv_last_[i] = dv;
     P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);

@@ -193,6 +193,8 @@ class Simulation {
   std::vector<Sym3> tau_;              // viscous stress, Pa (only with viscosity)
   std::int64_t cap_hits_ = 0, mu_evals_ = 0;
   std::vector<double> mu_;             // mu_eq per particle at the last evaluation, Pa s
+  // Per fluid slot (fluid_idx_): the velocities before the implicit solve, and (Picard passes only) those
+  // of the last pass.
   std::vector<Vec3> v_explicit_, v_picard_;
   // The implicit solve's pair weights along nl_ (implicit_viscosity.hpp), left by the half-step evaluation,
   // and the list build they belong to (a rebuild since voids them; the solver then computes its own).
