@@ -136,12 +136,9 @@ void output_figures(const Simulation& sim, const Scene& scene, double dt) {
     SnapshotWriter h5(dir / "snapshots.h5", "{}", scene.solver.dim);
     for (int k = 0; k < 2; ++k) {
       t0 = clk::now();
-      // As run_scene() writes them: the values pulled, no copy per particle.
-      const ParticleField p = [&](std::size_t i) { return sim.pressure(i); };
-      ParticleField mu;
-      if (scene.solver.material.viscous()) mu = [&](std::size_t i) { return sim.viscosity(i); };
+      const ParticleField p = sim.pressure_field();  // as run_scene() writes them
       write_vtp(dir / "frame.vtp", sim.particles(), p);
-      h5.append(sim.time() + k, sim.particles(), p, mu);
+      h5.append(sim.time() + k, sim.particles(), p, sim.viscosity_field());
       frame_s = since(t0);
     }
   }

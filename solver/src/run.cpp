@@ -86,13 +86,9 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   auto write_frame = [&] {
     char name[64];
     std::snprintf(name, sizeof name, "frames/frame_%05zu.vtp", pvd.size());
-    // The writers pull each value as they write it: no per-particle copy of the frame.
-    const ParticleField p = [&](std::size_t i) { return sim.pressure(i); };
+    const ParticleField p = sim.pressure_field();  // pulled as written: no copy of the frame
     write_vtp(opt.out_dir / name, sim.particles(), p);
-    // mu_eq only for a material that computes it (docs/output-format.md): an inviscid run's would be zeros.
-    ParticleField mu;
-    if (scene.solver.material.viscous()) mu = [&](std::size_t i) { return sim.viscosity(i); };
-    if (h5) h5->append(sim.time(), sim.particles(), p, mu);
+    if (h5) h5->append(sim.time(), sim.particles(), p, sim.viscosity_field());
     pvd.emplace_back(sim.time(), name);
     res.frames.emplace_back(name);
     write_pvd(opt.out_dir / "frames.pvd", pvd);

@@ -105,45 +105,42 @@ void dataset(hid_t group, const char* name, hid_t file_type, hid_t mem_type, hsi
   if (units) string_attr(ds, "units", units);
 }
 
-// The particles of one selection (fluid only, boundary only, or all), in index order: keep(kind), and how many.
+// The particles one group holds, in index order (the boundary, the fluid, or all), and how many.
+enum class Group { Boundary, Fluid, All };
 struct Selection {
   const Particles& P;
-  bool (*keep)(Kind, bool all);
-  bool all;
-  std::size_t count() const {
-    std::size_t m = 0;
-    for (const Kind k : P.kind) m += keep(k, all);
-    return m;
+  Group group;
+  std::size_t count = 0;
+  Selection(const Particles& p, Group g) : P(p), group(g) {
+    for (const Kind k : P.kind) count += keep(k);
   }
+  bool keep(Kind k) const { return group == Group::All || (k == Kind::Fluid) == (group == Group::Fluid); }
 };
-bool keep_boundary(Kind k, bool) { return k != Kind::Fluid; }
-bool keep_fluid_or_all(Kind k, bool all) { return all || k == Kind::Fluid; }
 
 // Dataset `name` of field(i) over the selected particles i. dataset() asks for its values in order, so the
 // next selected particle is found by walking on from the last one (no index list per particle).
 template <class T, class F>
-void column(hid_t g, const char* name, hid_t file_type, hid_t mem_type, const Selection& sel, std::size_t count,
-            F field, const char* units) {
+void column(hid_t g, const char* name, hid_t file_type, hid_t mem_type, const Selection& sel, F field,
+            const char* units) {
   std::size_t i = 0;
   const auto next = [&](std::size_t) {
-    while (!sel.keep(sel.P.kind[i], sel.all)) ++i;
+    while (!sel.keep(sel.P.kind[i])) ++i;
     return field(i++);
   };
-  dataset<T>(g, name, file_type, mem_type, count, next, units);
+  dataset<T>(g, name, file_type, mem_type, sel.count, next, units);
 }
 
-void write_positions(hid_t g, const Selection& s, std::size_t m) {
+void write_positions(hid_t g, const Selection& s) {
   const Particles& P = s.P;
-  column<double>(g, "x", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].x; }, "m");
-  column<double>(g, "y", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].y; }, "m");
-  column<double>(g, "z", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, m, [&](std::size_t i) { return P.x[i].z; }, "m");
+  column<double>(g, "x", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, [&](std::size_t i) { return P.x[i].x; }, "m");
+  column<double>(g, "y", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, [&](std::size_t i) { return P.x[i].y; }, "m");
+  column<double>(g, "z", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, [&](std::size_t i) { return P.x[i].z; }, "m");
 }
-void write_ids(hid_t g, const Selection& s, std::size_t m) {
+void write_ids(hid_t g, const Selection& s) {
   const Particles& P = s.P;
-  column<std::uint8_t>(g, "kind", H5T_STD_U8LE, H5T_NATIVE_UINT8, s, m,
+  column<std::uint8_t>(g, "kind", H5T_STD_U8LE, H5T_NATIVE_UINT8, s,
                        [&](std::size_t i) { return static_cast<std::uint8_t>(P.kind[i]); }, nullptr);
-  column<std::uint32_t>(g, "id", H5T_STD_U32LE, H5T_NATIVE_UINT32, s, m, [&](std::size_t i) { return P.id[i]; },
-                        nullptr);
+  column<std::uint32_t>(g, "id", H5T_STD_U32LE, H5T_NATIVE_UINT32, s, [&](std::size_t i) { return P.id[i]; }, nullptr);
 }
 
 }  // namespace
@@ -201,23 +198,21 @@ void SnapshotWriter::append(double time_s, const Particles& P, const ParticleFie
   H5Scope scope;
   const hid_t f = impl_->file;
   if (!options_.boundary_every_frame && !boundary_written_) {
-    const Selection b{P, keep_boundary, false};
-    const std::size_t m = b.count();
+    const Selection b(P, Group::Boundary);
     H5Handle g(H5Gcreate2(f, "Boundary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group Boundary");
-    write_positions(g, b, m);
-    write_ids(g, b, m);
+    write_positions(g, b);
+    write_ids(g, b);
     boundary_written_ = true;
   }
-  const Selection c{P, keep_fluid_or_all, options_.boundary_every_frame};
-  const std::size_t m = c.count();
+  const Selection c(P, options_.boundary_every_frame ? Group::All : Group::Fluid);
   const std::string name = "Step#" + std::to_string(frames_);
   H5Handle g(H5Gcreate2(f, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group " + name);
   scalar_attr<double>(g, "Time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time_s);
   scalar_attr<double>(g, "TimeValue", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time_s);  // ParaView's H5Part reader
   scalar_attr<long long>(g, "Step", H5T_STD_I64LE, H5T_NATIVE_LLONG, static_cast<long long>(frames_));
-  write_positions(g, c, m);
+  write_positions(g, c);
   const auto f64 = [&](const char* ds, auto field, const char* units) {
-    column<double>(g, ds, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c, m, field, units);
+    column<double>(g, ds, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, c, field, units);
   };
   f64("vx", [&](std::size_t i) { return P.v[i].x; }, "m/s");
   f64("vy", [&](std::size_t i) { return P.v[i].y; }, "m/s");
@@ -225,7 +220,7 @@ void SnapshotWriter::append(double time_s, const Particles& P, const ParticleFie
   f64("rho", [&](std::size_t i) { return P.rho[i]; }, "kg/m^3");
   if (pressure_Pa) f64("p", [&](std::size_t i) { return pressure_Pa(i); }, "Pa");
   if (mu_eq_Pa_s) f64("mu_eq", [&](std::size_t i) { return mu_eq_Pa_s(i); }, "Pa s");
-  write_ids(g, c, m);
+  write_ids(g, c);
   g.reset();
   check(H5Fflush(f, H5F_SCOPE_GLOBAL), "flush");
   ++frames_;

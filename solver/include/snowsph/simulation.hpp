@@ -51,11 +51,7 @@ class Simulation {
   // Rates (continuity, momentum) at the current state, without advancing; for benchmarks and tests.
   void compute_rates() { evaluate(); }
   // Particle i's acceleration from the last evaluation, m/s^2 (0 for boundary particles).
-  Vec3 acceleration(std::size_t i) const {
-    if (!acc_in_pairs_) return acc_[i];
-    if (passive_[i]) return Vec3{};
-    return accel(i);
-  }
+  Vec3 acceleration(std::size_t i) const { return passive_[i] ? Vec3{} : accel(i); }
   const std::vector<double>& density_rate() const { return drho_; }
 
   double time() const { return t_; }
@@ -72,6 +68,13 @@ class Simulation {
   // mu_eq of every particle at the last evaluation (0 where not evaluated, or inviscid), Pa s.
   std::vector<double> viscosity() const;
   double viscosity(std::size_t i) const;
+  // Both as the frame writers take them, pulled value by value (no copy per particle); the viscosity field is
+  // empty for a material without one, so that no mu_eq of zeros is written (docs/output-format.md).
+  ParticleField pressure_field() const { return [this](std::size_t i) { return pressure(i); }; }
+  ParticleField viscosity_field() const {
+    if (!cfg_.material.viscous()) return {};
+    return [this](std::size_t i) { return viscosity(i); };
+  }
   int threads() const { return threads_; }
   std::size_t fluid_count() const { return n_fluid_; }
   // Fluid removed by the scene's loss rule (fell off the flume): count and mass, kg.
