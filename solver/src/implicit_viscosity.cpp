@@ -190,7 +190,7 @@ void ImplicitViscositySolver::precondition_team(const Particles& P, const Neighb
 #pragma omp single
   {
     // Forward sweep (D + L) y = r, then backward (D + U) z = D y; off-diagonal entries are -c_ij.
-    const std::size_t n = P.size();
+    const std::size_t n = extent_;  // (no fluid beyond it)
     for (std::size_t i = 0; i < n; ++i) {
       if (!P.is_fluid(i)) { z_[i] = Vec3{}; continue; }
       Vec3 s = r_[i];
@@ -276,12 +276,16 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   const std::size_t n = P.size(), nf = fluid.size();
   fluid_ = &fluid;
   // Only the fluid's entries are written or read (p_'s walls too, with a list without a split: below): no
-  // clearing of the rest (on the Kato flume most of the list and of the particles are walls).
+  // clearing of the rest (on the Kato flume most of the list and of the particles are walls). With a split
+  // list a row's products stop at its walls, so the vectors need only reach the largest fluid index: the
+  // fluid's size when it is numbered first.
+  extent_ = !nl.split.empty() ? (nf > 0 ? std::size_t{*std::max_element(fluid.begin(), fluid.end())} + 1 : 0) : n;
+  const std::size_t ne = extent_;
   coef_.resize(nl.index.size());
-  diag_.resize(n);
-  b_.resize(n); r_.resize(n); z_.resize(n); q_.resize(n);
-  p_.resize(n); x_padded_.resize(n);
-  if (guess) g_padded_.resize(n);
+  diag_.resize(ne);
+  b_.resize(ne); r_.resize(ne); z_.resize(ne); q_.resize(ne);
+  p_.resize(ne); x_padded_.resize(ne);
+  if (guess) g_padded_.resize(ne);
   if (!weights || weights->size() != nl.index.size()) {
     pair_weights(P, nl, search, kernel, rho_eff, fluid, threads, w_);
     weights = &w_;

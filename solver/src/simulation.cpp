@@ -167,7 +167,13 @@ void Simulation::reorder_by_cell() {
     }
     order.resize(kept);
   }
-  const std::size_t n_before = P_.size();
+  // The fluid first, then the walls, each in cell order: fluid slot f is particle f (fluid_idx_ is 0, 1, ...),
+  // so what only the fluid needs (the solve's vectors, its guesses) is a prefix of the particle numbering,
+  // and the fluid's fields are contiguous. Stable, so each kind keeps its cell order and a row's fluid and
+  // wall partners come in the same order as with the two kinds interleaved (the sums are the same).
+  const std::size_t nf_kept = static_cast<std::size_t>(
+      std::stable_partition(order.begin(), order.end(), [&](std::uint32_t i) { return P_.kind[i] == Kind::Fluid; }) -
+      order.begin());
   std::vector<Vec3> sv;
   std::vector<double> sd;
   std::vector<Kind> sk;
@@ -182,8 +188,11 @@ void Simulation::reorder_by_cell() {
     permute(P_.wall_normal, order, sv);
     permute(P_.wall_depth, order, sd);
   }
-  if (dv_last_.size() == n_before && dv_numbering_ == numbering_) {
-    permute(dv_last_, order, sv);  // the viscous solve's initial guess follows its particles
+  if (dv_last_.size() == n_fluid_ && dv_numbering_ == numbering_) {
+    // The viscous solve's initial guesses follow their particles. They are per fluid slot, and the old
+    // numbering was fluid-first too, so the kept fluid's old indices (order's first nf_kept) are their slots.
+    order.resize(nf_kept);  // (the walls' part is not needed after this)
+    permute(dv_last_, order, sv);
     if (dv_prev_ok_) permute(dv_prev_, order, sv);
     dv_numbering_ = numbering_ + 1;
   } else {
@@ -198,6 +207,8 @@ void Simulation::reorder_by_cell() {
     if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
   }
   n_fluid_ = fluid_idx_.size();
+  if (n_fluid_ != nf_kept || (n_fluid_ > 0 && fluid_idx_.back() != n_fluid_ - 1))
+    throw std::logic_error("reorder_by_cell: the fluid is not numbered first");  // (cannot happen: partitioned above)
   bin_mask_.clear();
   ++numbering_;  // the viscous solver's factor, in the old numbering, is now void
 }
@@ -406,7 +417,7 @@ bool Simulation::viscous_step(double dt) {
   int passes = 0;
   // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
   const bool keep_prev = cfg_.material.solver_guess_extrapolate && cfg_.material.solver_guess_last_step &&
-                         outer == 1 && dv_last_.size() == P_.size() && dv_numbering_ == numbering_;
+                         outer == 1 && dv_last_.size() == nf && dv_numbering_ == numbering_;
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -425,33 +436,30 @@ bool Simulation::viscous_step(double dt) {
     }
     // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
     // while the numbering it is stored in is still the particles'.
-    const bool have_guess = cfg_.material.solver_guess_last_step && dv_last_.size() == P_.size() &&
+    const bool have_guess = cfg_.material.solver_guess_last_step && dv_last_.size() == nf &&
                             dv_numbering_ == numbering_;
     // With one pass per step and the two last steps' changes at hand, the guess is their linear
     // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
     // is second order in dt rather than first.
     const bool extrapolate = have_guess && cfg_.material.solver_guess_extrapolate && outer == 1 && dv_prev_ok_ &&
-                             dv_prev_.size() == P_.size();
+                             dv_prev_.size() == nf;
     if (extrapolate) {
-      dv_guess_.resize(P_.size());
+      dv_guess_.resize(nf);
 #pragma omp parallel for num_threads(threads_) schedule(static)
-      for (std::size_t f = 0; f < nf; ++f) {
-        const std::size_t i = fluid_idx_[f];
-        dv_guess_[i] = 2.0 * dv_last_[i] - dv_prev_[i];
-      }
+      for (std::size_t f = 0; f < nf; ++f) dv_guess_[f] = 2.0 * dv_last_[f] - dv_prev_[f];
     }
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
                                extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);
     if (st.converged && cfg_.material.solver_guess_last_step) {
-      if (dv_last_.size() != P_.size() || dv_numbering_ != numbering_) dv_last_.assign(P_.size(), Vec3{});
+      if (dv_last_.size() != nf || dv_numbering_ != numbering_) dv_last_.assign(nf, Vec3{});
       dv_numbering_ = numbering_;
       // (The last pass's change is stored with the position update below, in one loop.)
       if (pass + 1 < outer) {
 #pragma omp parallel for num_threads(threads_) schedule(static)
         for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
           const std::size_t i = fluid_idx_[f];
-          dv_last_[i] = P_.v[i] - v_explicit_[f];
+          dv_last_[f] = P_.v[i] - v_explicit_[f];
         }
       }
     }
@@ -489,13 +497,13 @@ bool Simulation::viscous_step(double dt) {
     return false;
   }
   const bool store_guess = cfg_.material.solver_guess_last_step;  // (the solve converged: checked above)
-  if (keep_prev) dv_prev_.resize(P_.size());
+  if (keep_prev) dv_prev_.resize(nf);
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
     const std::size_t i = fluid_idx_[f];
     const Vec3 dv = P_.v[i] - v_explicit_[f];
-    if (keep_prev) dv_prev_[i] = dv_last_[i];
-    if (store_guess) dv_last_[i] = dv;
+    if (keep_prev) dv_prev_[f] = dv_last_[f];
+    if (store_guess) dv_last_[f] = dv;
     P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
   }
   dv_prev_ok_ = keep_prev;

@@ -77,7 +77,10 @@ class ImplicitViscositySolver {
   // one; warm-started from v, the starting residual is the step's viscous impulse dt L v, so the impulse is
   // resolved to relative accuracy tol (floored at 1e-14 |M v|, so a fluid at rest needs no work).
   // numbering: changes whenever the particles were renumbered since the last call (invalidates a factor).
-  // guess (optional, per particle): the expected change of the fluid velocities, e.g. the last step's; CG then
+  // The solver's own vectors stop after the largest fluid index when the list is split (no wall entry of them
+  // is read then), so numbering the fluid first (as the Simulation does) keeps them to the fluid's size.
+  // guess (optional, by particle like v; only the fluid's entries are read, so it may stop after the largest
+  // fluid index): the expected change of the fluid velocities, e.g. the last step's; CG then
   // starts from v + guess, unless that start's residual is larger than v's. The target stays tol times v's
   // residual, so a guess saves iterations without loosening the solve.
   // nl: the fluid rows' partners; when it is split (NeighborList), its passive points must be the walls.
@@ -121,6 +124,7 @@ class ImplicitViscositySolver {
   HugeVector<Vec3Padded> p_, x_padded_, g_padded_;
   struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
   std::vector<Partials> part_;
+  std::size_t extent_ = 0;  // the vectors' size: the largest fluid index + 1 with a split list, else all particles
   std::vector<std::size_t> rows_;  // thread t's rows of the CG loops: fluid[rows_[t] .. rows_[t + 1])
   std::unique_ptr<Factor> ic_;
 };

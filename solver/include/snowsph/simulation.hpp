@@ -122,7 +122,7 @@ class Simulation {
   // (inviscid, or the implicit treatment): rates_fused.cpp.
   template <bool Periodic>
   void evaluate_fused(bool viscous);
-  void reorder_by_cell();     // renumbers particles along the grid's cell order
+  void reorder_by_cell();     // renumbers particles: the fluid first, then the walls, each along the cell order
   // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
   // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder`
   // and enough steps have passed.
@@ -203,6 +203,7 @@ class Simulation {
   // and the list build they belong to (a rebuild since voids them; the solver then computes its own).
   std::vector<float> pair_w_;
   std::int64_t pair_w_build_ = -1;
+  // Per fluid slot (the fluid is numbered first: slot f is particle f, so the solver reads them by particle):
   std::vector<Vec3> dv_last_;          // the last solve's velocity change (the next solve's initial guess)
   std::uint64_t dv_numbering_ = 0;     // the numbering dv_last_ is in
   std::vector<Vec3> dv_prev_, dv_guess_;  // the change of the step before dv_last_'s; the extrapolated guess
