@@ -30,6 +30,22 @@ void permute(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::ve
   a.swap(scratch);
 }
 
+// The same when only the fluid, numbered first, is renumbered: a[0 .. nf_old) holds the fluid, the rest the
+// walls, already in order. fluid_order lists the old slots of the fluid kept; the walls stay where they are,
+// or move down as one block when fluid was removed.
+template <class T>
+void permute_fluid(std::vector<T>& a, const std::vector<std::uint32_t>& fluid_order, std::size_t nf_old,
+                   std::vector<T>& scratch) {
+  const std::size_t nf = fluid_order.size();
+  scratch.resize(nf);
+  for (std::size_t k = 0; k < nf; ++k) scratch[k] = a[fluid_order[k]];
+  if (nf != nf_old) {
+    std::move(a.begin() + static_cast<std::ptrdiff_t>(nf_old), a.end(), a.begin() + static_cast<std::ptrdiff_t>(nf));
+    a.resize(a.size() - (nf_old - nf));
+  }
+  std::copy(scratch.begin(), scratch.end(), a.begin());
+}
+
 // The phase timer: adds the seconds between construction and destruction to `total`.
 using Clock = std::chrono::steady_clock;
 struct PhaseClock {
@@ -152,7 +168,11 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
 }
 
 void Simulation::reorder_by_cell() {
-  search_.update(P_.x, nullptr, threads_);
+  // After the first renumbering the walls lie behind the fluid in cell order, and they do not move: then only
+  // the fluid is binned and gathered (the walls are 87 % of the Kato flume's particles), and the order is
+  // the one binning everyone would give (the sort is stable and the walls' cells are those of last time).
+  const bool walls_in_order = fluid_mask_.size() == P_.size();  // (set by the last renumbering)
+  search_.update(P_.x, walls_in_order ? &fluid_mask_ : nullptr, threads_);
   auto order = search_.cell_order();  // copy: update() below would overwrite it
   if (cfg_.loss.enabled) {
     // Fluid that fell off the flume leaves the simulation here (its mass is kept in the balance).
@@ -178,16 +198,13 @@ void Simulation::reorder_by_cell() {
   std::vector<double> sd;
   std::vector<Kind> sk;
   std::vector<std::uint32_t> su;
-  permute(P_.x, order, sv);
-  permute(P_.v, order, sv);
-  permute(P_.rho, order, sd);
-  permute(P_.mass, order, sd);
-  permute(P_.kind, order, sk);
-  permute(P_.id, order, su);
-  if (!P_.wall_normal.empty()) {  // (dropped when inviscid)
-    permute(P_.wall_normal, order, sv);
-    permute(P_.wall_depth, order, sd);
-  }
+  const auto each = [&](auto&& f) {
+    f(P_.x, sv); f(P_.v, sv); f(P_.rho, sd); f(P_.mass, sd); f(P_.kind, sk); f(P_.id, su);
+    if (!P_.wall_normal.empty()) { f(P_.wall_normal, sv); f(P_.wall_depth, sd); }  // (dropped when inviscid)
+  };
+  const std::size_t nf_old = n_fluid_;
+  if (walls_in_order) each([&](auto& a, auto& scratch) { permute_fluid(a, order, nf_old, scratch); });
+  else each([&](auto& a, auto& scratch) { permute(a, order, scratch); });
   if (dv_last_.size() == n_fluid_ && dv_numbering_ == numbering_) {
     // The viscous solve's initial guesses follow their particles. They are per fluid slot, and the old
     // numbering was fluid-first too, so the kept fluid's old indices (order's first nf_kept) are their slots.
