@@ -1,6 +1,7 @@
 #include "snowsph/neighbor_search.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -30,7 +31,8 @@ NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::ar
   }
   const std::size_t ncells = static_cast<std::size_t>(n_[0]) * n_[1] * n_[2];
   if (ncells > (std::size_t{1} << 27)) throw std::invalid_argument("neighbour grid too large");
-  cell_start_.assign(ncells + 2, 0);  // (one spare: update()'s counting sort fills in place)
+  cell_count_ = ncells;
+  cell_start_.assign(2, 0);  // no cell counted before the first update() (one spare: its counting sort fills in place)
 }
 
 std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
@@ -56,7 +58,23 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
   // placing a point advances it, and once all are placed cell_start_[c + 1] is the end of cell c, i.e. the
   // start of cell c + 1, and cell_start_[c] the start of cell c for every c (cell_start_[0] stays 0).
   const int nt = std::max(1, threads);
-  const std::size_t nc = cell_count();
+  // The box of the binned points' cells; whole along periodic axes, so that a row wraps within it.
+  int lx = n_[0], ly = n_[1], lz = n_[2], hx = -1, hy = -1, hz = -1;
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(min : lx, ly, lz) reduction(max : hx, hy, hz)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (include && !(*include)[i]) continue;
+    const auto c = cell_of(points[i]);
+    lx = std::min(lx, c[0]); ly = std::min(ly, c[1]); lz = std::min(lz, c[2]);
+    hx = std::max(hx, c[0]); hy = std::max(hy, c[1]); hz = std::max(hz, c[2]);
+  }
+  const int lo[3] = {lx, ly, lz}, hi[3] = {hx, hy, hz};
+  for (int a = 0; a < 3; ++a) {
+    const bool whole = period_[a] > 0 && hi[a] >= lo[a];
+    box_lo_[a] = whole ? 0 : lo[a];
+    box_n_[a] = whole ? n_[a] : std::max(0, hi[a] - lo[a] + 1);
+  }
+  const std::size_t nc = static_cast<std::size_t>(box_n_[0]) * box_n_[1] * box_n_[2];
+  cell_start_.resize(nc + 2);
   block_sum_.assign(static_cast<std::size_t>(nt) + 1, 0);
   std::uint32_t max_count = 0;
 #pragma omp parallel num_threads(nt) reduction(max : max_count)
@@ -65,7 +83,7 @@ void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vect
     for (std::size_t i = 0; i < n; ++i) {
       if (include && !(*include)[i]) { point_cell_[i] = kOut; continue; }
       const auto c = cell_of(points[i]);
-      point_cell_[i] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
+      point_cell_[i] = static_cast<std::uint32_t>(box_cell(c[0], c[1], c[2]));
     }
 #pragma omp for schedule(static)
     for (std::size_t c = 0; c < nc + 2; ++c) cell_start_[c] = 0;
@@ -126,17 +144,21 @@ int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange*
         if (period_[2] > 0) cz = (cz + n_[2]) % n_[2];
         else continue;
       }
+      if (!in_box(1, cy) || !in_box(2, cz)) continue;  // (no binned point there)
       const double gap2 = (oy < 0 ? lo2[1] : oy > 0 ? hi2[1] : 0.0) + (oz < 0 ? lo2[2] : oz > 0 ? hi2[2] : 0.0);
       if (gap2 > reach2) continue;
       int x0 = c[0] - 1, x1 = c[0] + 1;
       if (gap2 + lo2[0] > reach2) x0 = c[0];
       if (gap2 + hi2[0] > reach2) x1 = c[0];
-      if (period_[0] > 0 && (x0 < 0 || x1 >= n_[0])) {  // the row wraps: two ranges (n_[0] >= 3)
-        if (x0 < 0) { add(linear(n_[0] - 1, cy, cz), linear(n_[0] - 1, cy, cz)); add(linear(0, cy, cz), linear(x1, cy, cz)); }
-        else { add(linear(x0, cy, cz), linear(n_[0] - 1, cy, cz)); add(linear(0, cy, cz), linear(0, cy, cz)); }
+      if (period_[0] > 0 && (x0 < 0 || x1 >= n_[0])) {  // the row wraps: two ranges (n_[0] >= 3; the box is whole)
+        if (x0 < 0) { add(box_cell(n_[0] - 1, cy, cz), box_cell(n_[0] - 1, cy, cz)); add(box_cell(0, cy, cz), box_cell(x1, cy, cz)); }
+        else { add(box_cell(x0, cy, cz), box_cell(n_[0] - 1, cy, cz)); add(box_cell(0, cy, cz), box_cell(0, cy, cz)); }
         continue;
       }
-      add(linear(std::max(x0, 0), cy, cz), linear(std::min(x1, n_[0] - 1), cy, cz));
+      x0 = std::max(x0, box_lo_[0]);
+      x1 = std::min(x1, box_lo_[0] + box_n_[0] - 1);
+      if (x0 > x1) continue;
+      add(box_cell(x0, cy, cz), box_cell(x1, cy, cz));
     }
   return count;
 }
@@ -144,16 +166,27 @@ int NeighborhoodSearch::candidate_ranges(const Vec3& p, double reach, SlotRange*
 void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const std::vector<std::uint8_t>& source,
                                         std::vector<std::uint8_t>& mark, int threads) const {
   const std::size_t n = points.size();
-  cell_flag_.assign(cell_count(), 0);
+  // A cell is flagged when it holds this call's mark: no clearing of the ~10^6 cells each time, except once
+  // every 255 calls, when the mark wraps.
+  if (cell_flag_.size() != cell_count() || flag_mark_ == 255) {
+    cell_flag_.assign(cell_count(), 0);
+    flag_mark_ = 0;
+  }
+  const std::uint8_t flag = ++flag_mark_;
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
-  // (Serial: sources are the fluid, a minority of the points, and the flags would race.)
+  // Threads flagging the same cell store the same value (relaxed atomic stores: plain byte stores here).
+  const int nt = std::max(1, threads);
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 2048)  // (the sources may all lie in one block)
   for (std::size_t i = 0; i < n; ++i)
-    if (source[i]) for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) { cell_flag_[cell] = 1; });
+    if (source[i])
+      for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) {
+        std::atomic_ref<std::uint8_t>(cell_flag_[cell]).store(flag, std::memory_order_relaxed);
+      });
   mark.resize(n);
-#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = cell_of(points[i]);
-    mark[i] = source[i] || cell_flag_[linear(c[0], c[1], c[2])];
+    mark[i] = source[i] || cell_flag_[linear(c[0], c[1], c[2])] == flag;
   }
 }
 
@@ -173,23 +206,32 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   const double extent = detail::slot_positions(points, sorted_, domain_.min, xs, ys, zs, nt);
   const std::vector<std::uint8_t> none(sorted_.size() + 16, 0);  // no fluid flags: every candidate is wanted
   const double r_float = radius_ + detail::margin_for(extent);
+  // Hits within the radius less the margin are within the radius in double too: only the thin shell between
+  // the two (about 0.1 % of the hits on the Kato flume) is tested exactly.
+  const double r_certain = std::max(0.0, radius_ - detail::margin_for(extent));
   detail::RowScan scan{xs.data(), ys.data(), zs.data(), none.data(), sorted_.data(),
-                       static_cast<float>(r_float * r_float), {0, 0, 0}, {0, 0, 0}};
+                       static_cast<float>(r_float * r_float), {0, 0, 0}, {0, 0, 0},
+                       static_cast<float>(r_certain * r_certain)};
   detail::set_periods(periods(), scan.period, scan.inv_period);
   const std::size_t capacity = 27 * max_cell_count() + 16;
   const bool periodic = any_periodic();
   // Calls f(j) for every j != i within the radius of point i, in a fixed order (rows of cells, then slots).
+  // buf holds 2 capacity entries: the hits, then their doubt flags.
   auto visit = [&](std::size_t i, std::uint32_t* buf, auto&& f) {
     SlotRange ranges[kMaxRanges];
     const int nr = candidate_ranges(points[i], radius_, ranges);
     const Vec3 p = points[i] - domain_.min;
     const float px = static_cast<float>(p.x), py = static_cast<float>(p.y), pz = static_cast<float>(p.z);
     const auto self = static_cast<std::uint32_t>(i);
-    const std::size_t m = periodic ? detail::scan_rows<true>(scan, ranges, nr, px, py, pz, self, false, buf)
-                                   : detail::scan_rows<false>(scan, ranges, nr, px, py, pz, self, false, buf);
+    std::uint32_t* doubt = buf + capacity;
+    const std::size_t m = periodic ? detail::scan_rows<true>(scan, ranges, nr, px, py, pz, self, false, buf, doubt)
+                                   : detail::scan_rows<false>(scan, ranges, nr, px, py, pz, self, false, buf, doubt);
     for (std::size_t k = 0; k < m; ++k) {
-      const Vec3 d = displacement(points[i], points[buf[k]]);
-      if (dot(d, d) < r2) f(buf[k]);
+      if (doubt[k]) {
+        const Vec3 d = displacement(points[i], points[buf[k]]);
+        if (!(dot(d, d) < r2)) continue;
+      }
+      f(buf[k]);
     }
   };
   // Two passes over the searched points, counting and then writing each list in its place, so the list is
@@ -204,7 +246,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   else out.split.clear();
 #pragma omp parallel num_threads(nt)
   {
-  std::vector<std::uint32_t> buf(capacity);
+  std::vector<std::uint32_t> buf(2 * capacity);
 #pragma omp for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;
@@ -230,7 +272,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   out.index.resize(out.offset[n]);
 #pragma omp parallel num_threads(nt)
   {
-  std::vector<std::uint32_t> buf(capacity);
+  std::vector<std::uint32_t> buf(2 * capacity);
 #pragma omp for schedule(dynamic, 256)
   for (std::size_t i = 0; i < n; ++i) {
     if (!searched(i)) continue;

@@ -28,6 +28,9 @@ struct RowScan {
   const std::uint32_t* order; // slot k -> point index
   float r2;                   // squared radius, m^2
   float period[3], inv_period[3];  // per axis; 0 and 0 when not periodic
+  // With `doubt` given to scan_rows(): hits closer than this (squared, m^2) are certain, the others are
+  // marked for an exact test (the radius less the rounding margin: most hits need none).
+  float r2_certain = 0;
 };
 
 // The radius enlargement that makes a float test find every pair a double test finds: 8 float epsilons of
@@ -60,13 +63,16 @@ inline void set_periods(const Vec3& L, float period[3], float inv_period[3]) {
 }
 
 // Writes the indices of the points in `ranges` within the radius of (px, py, pz), except `self` (and except
-// non-fluid points when fluid_only), in slot order; returns their number.
+// non-fluid points when fluid_only), in slot order; returns their number. With `doubt` (16 spare entries too),
+// doubt[q] is 1 where hit q lies no closer than s.r2_certain (an exact test decides), else 0.
 template <bool Periodic>
 inline std::size_t scan_rows(const RowScan& s, const NeighborhoodSearch::SlotRange* ranges, int nr, float px,
-                             float py, float pz, std::uint32_t self, bool fluid_only, std::uint32_t* out) {
+                             float py, float pz, std::uint32_t self, bool fluid_only, std::uint32_t* out,
+                             std::uint32_t* doubt = nullptr) {
   std::size_t m = 0;
 #if defined(__AVX512F__)
   const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz), vr = _mm512_set1_ps(s.r2);
+  const __m512 vcertain = _mm512_set1_ps(s.r2_certain);
   const __m512i vself = _mm512_set1_epi32(static_cast<int>(self));
   // round(d / L) to the nearest integer; the masked form, since GCC 12 warns about the plain one's undefined source.
   const auto round = [](__m512 a) {
@@ -90,6 +96,10 @@ inline std::size_t scan_rows(const RowScan& s, const NeighborhoodSearch::SlotRan
       if (fluid_only)
         hit &= _mm_cmpneq_epi8_mask(_mm_loadu_si128(reinterpret_cast<const __m128i*>(s.fluid + k)), _mm_setzero_si128());
       _mm512_storeu_si512(out + m, _mm512_maskz_compress_epi32(hit, j));
+      if (doubt) {
+        const __mmask16 far = _mm512_mask_cmp_ps_mask(hit, d2, vcertain, _CMP_GE_OQ);
+        _mm512_storeu_si512(doubt + m, _mm512_maskz_compress_epi32(hit, _mm512_maskz_set1_epi32(far, 1)));
+      }
       m += static_cast<std::size_t>(__builtin_popcount(hit));
     }
   }
@@ -99,8 +109,10 @@ inline std::size_t scan_rows(const RowScan& s, const NeighborhoodSearch::SlotRan
       float d[3] = {px - s.xs[k], py - s.ys[k], pz - s.zs[k]};
       if constexpr (Periodic)
         for (int a = 0; a < 3; ++a) d[a] -= s.period[a] * std::nearbyint(d[a] * s.inv_period[a]);
-      const bool hit = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < s.r2 && s.order[k] != self && (!fluid_only || s.fluid[k]);
+      const float d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      const bool hit = d2 < s.r2 && s.order[k] != self && (!fluid_only || s.fluid[k]);
       out[m] = s.order[k];
+      if (doubt) doubt[m] = d2 >= s.r2_certain;
       m += hit;
     }
 #endif

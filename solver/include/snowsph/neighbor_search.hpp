@@ -125,6 +125,13 @@ class NeighborhoodSearch {
   std::size_t linear(int cx, int cy, int cz) const {
     return (static_cast<std::size_t>(cz) * n_[1] + cy) * n_[0] + cx;
   }
+  // The binned points' cells are counted over the box of cells that holds them (whole along periodic axes),
+  // not over the whole grid: the Kato flume's grid has 3.6 10^6 cells, the snow and the walls it reaches a
+  // few 10^5, and update() clears and sums every counted cell. Cell (cx, cy, cz), inside the box.
+  std::size_t box_cell(int cx, int cy, int cz) const {
+    return (static_cast<std::size_t>(cz - box_lo_[2]) * box_n_[1] + (cy - box_lo_[1])) * box_n_[0] + (cx - box_lo_[0]);
+  }
+  bool in_box(int a, int c) const { return c >= box_lo_[a] && c < box_lo_[a] + box_n_[a]; }
 
   double radius_;
   Box domain_;
@@ -132,13 +139,16 @@ class NeighborhoodSearch {
   std::array<int, 3> n_{1, 1, 1};
   std::array<double, 3> inv_cell_{0, 0, 0};
   std::array<double, 3> period_{0, 0, 0};
-  std::vector<std::uint32_t> cell_start_;  // size ncells+2: [c] the first slot of cell c, [ncells] the end; one spare
-  std::size_t cell_count() const { return cell_start_.size() - 2; }
+  std::size_t cell_count_ = 1;            // cells of the whole grid
+  std::size_t cell_count() const { return cell_count_; }
+  std::array<int, 3> box_lo_{0, 0, 0}, box_n_{0, 0, 0};  // the box of counted cells (update())
+  std::vector<std::uint32_t> cell_start_;  // size box cells+2: [c] the first slot of box cell c, [cells] the end; one spare
   std::uint32_t max_count_ = 0;            // points in the fullest cell (last update())
   std::vector<std::uint32_t> block_sum_;   // update()'s scratch, kept to avoid reallocation
   std::vector<std::uint32_t> sorted_;      // point indices in cell order
   std::vector<std::uint32_t> point_cell_;  // cell of each point
-  mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell
+  mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell: == flag_mark_ when flagged
+  mutable std::uint8_t flag_mark_ = 0;
   mutable std::vector<std::uint32_t> scratch_b_;  // find_neighbors(): passive points' list lengths, kept to avoid reallocation
 };
 
