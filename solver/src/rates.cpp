@@ -93,7 +93,8 @@ void Simulation::evaluate(bool viscosity_needed) {
   // gradient's and the pair weight's for everyone.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
-#pragma omp parallel for num_threads(threads_) schedule(static)
+  // (Chunks dealt in turn, not halves: active_ lists the fluid first, whose records take more writes.)
+#pragma omp parallel for num_threads(threads_) schedule(static, 512)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
@@ -129,7 +130,8 @@ void Simulation::evaluate(bool viscosity_needed) {
   }
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : capped) reduction(max : mu_max)
+  // Dynamic: active_ lists the fluid's rows, the long ones, before the walls'.
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256) reduction(+ : capped) reduction(max : mu_max)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
     double drho = 0, diffusion = 0;
@@ -186,7 +188,7 @@ void Simulation::evaluate(bool viscosity_needed) {
   const bool viscous_force = viscous && !implicit;
   const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
   const bool morris_form = viscous_force && !tensor_form;
-#pragma omp parallel for num_threads(threads_) schedule(static)
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256)  // (fluid rows first, as above)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
     if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
