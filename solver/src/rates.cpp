@@ -93,8 +93,7 @@ void Simulation::evaluate(bool viscosity_needed) {
   // gradient's and the pair weight's for everyone.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
-  // (Chunks dealt in turn, not halves: active_ lists the fluid first, whose records take more writes.)
-#pragma omp parallel for num_threads(threads_) schedule(static, 512)
+#pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
@@ -130,10 +129,9 @@ void Simulation::evaluate(bool viscosity_needed) {
   }
 
   // Pass 1: continuity, and (with viscosity) the velocity gradient -> deviatoric stress (eq 26-28).
-  // Dynamic: active_ lists the fluid's rows, the long ones, before the walls'.
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256) reduction(+ : capped) reduction(max : mu_max)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
+#pragma omp parallel num_threads(threads_) reduction(+ : capped) reduction(max : mu_max)
+  {
+  const auto row = [&](std::size_t i) {
     double drho = 0, diffusion = 0;
     const Vec3 xi = x[i], vi = v[i];
     const bool fluid_i = P_.is_fluid(i);
@@ -174,6 +172,8 @@ void Simulation::evaluate(bool viscosity_needed) {
       mu_[i] = mu_i;
       if (!tau_.empty()) tau_[i] = eps.scaled(mu_i);
     }
+  };
+  for_each_active(row);
   }
 
   // Cap statistics count fluid particles only (a wall's mu_eq is never used: see the Morris term below).
@@ -188,10 +188,10 @@ void Simulation::evaluate(bool viscosity_needed) {
   const bool viscous_force = viscous && !implicit;
   const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
   const bool morris_form = viscous_force && !tensor_form;
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256)  // (fluid rows first, as above)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; continue; }
+#pragma omp parallel num_threads(threads_)
+  {
+  for_each_active([&](std::size_t i) {
+    if (!P_.is_fluid(i)) { acc_[i] = Vec3{}; return; }
     const Vec3 xi = x[i], vi = v[i];
     const double pi_r2 = p_rho2_[i];
     Vec3 a{};
@@ -222,6 +222,7 @@ void Simulation::evaluate(bool viscosity_needed) {
       }
     }
     acc_[i] = a + g;
+  });
   }
   phase_.forces += lap(t_phase);
 }

@@ -533,7 +533,7 @@ bool Simulation::check(std::int64_t step, double t) {
   const Box& D = cfg_.domain;
   std::size_t bad = n;
   const std::size_t na = active_.size();
-#pragma omp parallel for num_threads(threads_) schedule(static, 1024) reduction(min : bad)  // (fluid first)
+#pragma omp parallel for num_threads(threads_) reduction(min : bad)
   for (std::size_t a = 0; a < na; ++a) {
     const std::size_t i = active_[a];
     if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); continue; }

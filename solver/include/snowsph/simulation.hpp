@@ -123,6 +123,16 @@ class Simulation {
   template <bool Periodic>
   void evaluate_fused(bool viscous);
   void reorder_by_cell();     // renumbers particles: the fluid first, then the walls, each along the cell order
+  // Inside a parallel region: f(i) for every particle taking part, each thread taking its share of the fluid
+  // and its share of the walls (active_ lists the fluid, whose rows are the long ones, first).
+  template <class F>
+  void for_each_active(F&& f) const {
+    const std::size_t na = active_.size(), nf = n_fluid_;
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = 0; a < nf; ++a) f(static_cast<std::size_t>(active_[a]));
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = nf; a < na; ++a) f(static_cast<std::size_t>(active_[a]));
+  }
   // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
   // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder`
   // and enough steps have passed.
