@@ -71,7 +71,6 @@ void Simulation::evaluate(bool viscosity_needed) {
   const double rhoH_coef = rho0 * g_mag / (c0_ * c0_);  // linearised hydrostatic density difference per m
   // (eta2 = 0.01 h^2 also guards the Morris viscous term below.)
 
-  const std::size_t na = active_.size();
   const bool fused = !viscous || implicit;
   acc_in_pairs_ = fused;
   if (fused) acc_pairs_.resize(n);
@@ -93,9 +92,9 @@ void Simulation::evaluate(bool viscosity_needed) {
   // gradient's and the pair weight's for everyone.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
+  // Each thread takes the fluid (and walls) whose state it advanced in the predictor or corrector.
+#pragma omp parallel num_threads(threads_)
+  for_each_active([&](std::size_t i) {
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
     const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
     const double p = physics::tait_pressure(r, rho0, B_, gamma), p_rho2 = p / (r * r);
@@ -117,7 +116,7 @@ void Simulation::evaluate(bool viscosity_needed) {
         f[14] = wall_data ? static_cast<float>(P_.wall_depth[i]) : 0.0f;
       }
     }
-  }
+  });
   if (!viscous || implicit) {
     // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
     phase_.density += lap(t_phase);

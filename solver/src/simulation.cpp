@@ -325,15 +325,12 @@ bool Simulation::step() {
   // Density for everyone taking part, by index; positions and velocities for the fluid, by fluid slot.
   x0_.resize(nf); v0_.resize(nf); rho0_.resize(n);
   const double hdt = 0.5 * dt;
-  std::size_t na = active_.size();
 #pragma omp parallel num_threads(threads_)
   {
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = 0; a < na; ++a) {
-      const std::size_t i = active_[a];
+    for_each_active([&](std::size_t i) {
       rho0_[i] = P_.rho[i];
       P_.rho[i] = rho0_[i] + hdt * drho_[i];
-    }
+    });
 #pragma omp for schedule(static) nowait
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t i = fluid_idx_[f];
@@ -345,16 +342,14 @@ bool Simulation::step() {
   update_neighbors(false);
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
-  na = active_.size();  // the set may have grown with the half-step's list
+  // (active_ may have grown with the half-step's list: for_each_active() takes it as it is now)
 #pragma omp parallel num_threads(threads_)
   {
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = 0; a < na; ++a) {
-      const std::size_t i = active_[a];
+    for_each_active([&](std::size_t i) {
       const double rho_half = rho0_[i] + hdt * drho_[i];
       P_.rho[i] = 2.0 * rho_half - rho0_[i];
       if (passive_[i]) P_.rho[i] = std::max(P_.rho[i], cfg_.rho0);  // walls never pull (see evaluate())
-    }
+    });
 #pragma omp for schedule(static) nowait
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t i = fluid_idx_[f];
@@ -413,18 +408,13 @@ bool Simulation::viscous_step(double dt) {
   if (outer > 1 || !fresh()) update_neighbors(false);
   PhaseClock timer{phase_.viscous};
   const std::vector<float>* weights = fresh() ? &pair_w_ : nullptr;
-  const std::size_t na = active_.size();
   // The fluid's velocities only (walls do not move; on the flume most particles are walls).
   const std::size_t nf = fluid_idx_.size();
   v_explicit_.resize(nf);  // per fluid slot
   if (outer > 1) v_picard_.resize(nf);
 #pragma omp parallel num_threads(threads_)
   {
-#pragma omp for schedule(static) nowait
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0);
-  }
+  for_each_active([&](std::size_t i) { rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0); });
 #pragma omp for schedule(static) nowait
   for (std::size_t f = 0; f < nf; ++f) v_explicit_[f] = P_.v[fluid_idx_[f]];
   }
@@ -532,18 +522,16 @@ bool Simulation::check(std::int64_t step, double t) {
   const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
   const Box& D = cfg_.domain;
   std::size_t bad = n;
-  const std::size_t na = active_.size();
-#pragma omp parallel for num_threads(threads_) reduction(min : bad)
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::size_t i = active_[a];
-    if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); continue; }
-    if (!P_.is_fluid(i)) continue;
+#pragma omp parallel num_threads(threads_) reduction(min : bad)
+  for_each_active([&](std::size_t i) {
+    if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); return; }
+    if (!P_.is_fluid(i)) return;
     const double q = P_.rho[i] / cfg_.rho0;
     const Vec3& x = P_.x[i];
     const bool inside = x.x >= D.min.x && x.x <= D.max.x && x.y >= D.min.y && x.y <= D.max.y &&
                         (cfg_.dim == 2 || (x.z >= D.min.z && x.z <= D.max.z));
     if (!isfinite(P_.v[i]) || !isfinite(x) || !(q >= lo && q <= hi) || !inside) bad = std::min(bad, i);
-  }
+  });
   if (bad == n) return true;
   // Describe the first offending particle (lowest index: the same whatever the thread count).
   const std::size_t i = bad;
