@@ -35,16 +35,6 @@ NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::ar
   cell_start_.assign(2, 0);  // no cell counted before the first update() (one spare: its counting sort fills in place)
 }
 
-std::array<int, 3> NeighborhoodSearch::cell_of(const Vec3& p) const {
-  std::array<int, 3> c{0, 0, 0};
-  for (int a = 0; a < dim_; ++a) {
-    const double f = (p[a] - domain_.min[a]) * inv_cell_[a];
-    // NaN or far-away points land in an edge cell; the solver's checks report them separately.
-    c[a] = f >= 0 ? (f < n_[a] ? static_cast<int>(f) : n_[a] - 1) : 0;
-  }
-  return c;
-}
-
 void NeighborhoodSearch::update(const std::vector<Vec3>& points, const std::vector<std::uint8_t>* include,
                                 int threads) {
   const std::size_t n = points.size();

@@ -103,7 +103,16 @@ class NeighborhoodSearch {
   bool any_periodic() const { return period_[0] > 0 || period_[1] > 0 || period_[2] > 0; }
 
  private:
-  std::array<int, 3> cell_of(const Vec3& p) const;
+  // Inline, over all three axes (unrolled): an axis beyond dim_ has inv_cell_ = 0 and n_ = 1, so its cell is 0.
+  // NaN or far-away points land in an edge cell; the solver's checks report them separately.
+  [[gnu::always_inline]] std::array<int, 3> cell_of(const Vec3& p) const {
+    std::array<int, 3> c{0, 0, 0};
+    for (int a = 0; a < 3; ++a) {
+      const double f = (p[a] - domain_.min[a]) * inv_cell_[a];
+      c[a] = f >= 0 ? (f < n_[a] ? static_cast<int>(f) : n_[a] - 1) : 0;
+    }
+    return c;
+  }
   // Calls f(linear cell index) for each cell of the 3^dim block around cell c, in a fixed order (z, y, x
   // offsets), wrapping periodic axes and leaving out cells beyond the others.
   template <class F>
