@@ -173,27 +173,27 @@ void Simulation::reorder_by_cell() {
   // the one binning everyone would give (the sort is stable and the walls' cells are those of last time).
   const bool walls_in_order = fluid_mask_.size() == P_.size();  // (set by the last renumbering)
   search_.update(P_.x, walls_in_order ? &fluid_mask_ : nullptr, threads_);
-  auto order = search_.cell_order();  // copy: update() below would overwrite it
-  if (cfg_.loss.enabled) {
-    // Fluid that fell off the flume leaves the simulation here (its mass is kept in the balance).
-    std::size_t kept = 0;
-    for (const std::uint32_t i : order) {
-      if (P_.kind[i] == Kind::Fluid && cfg_.loss.lost(P_.x[i])) {
-        ++lost_count_;
-        lost_mass_ += P_.mass[i];
-        continue;
-      }
-      order[kept++] = i;
-    }
-    order.resize(kept);
-  }
   // The fluid first, then the walls, each in cell order: fluid slot f is particle f (fluid_idx_ is 0, 1, ...),
   // so what only the fluid needs (the solve's vectors, its guesses) is a prefix of the particle numbering,
-  // and the fluid's fields are contiguous. Stable, so each kind keeps its cell order and a row's fluid and
-  // wall partners come in the same order as with the two kinds interleaved (the sums are the same).
-  const std::size_t nf_kept = static_cast<std::size_t>(
-      std::stable_partition(order.begin(), order.end(), [&](std::uint32_t i) { return P_.kind[i] == Kind::Fluid; }) -
-      order.begin());
+  // and the fluid's fields are contiguous. Each kind keeps its cell order, so a row's fluid and wall partners
+  // come in the same order as with the two kinds interleaved (the sums are the same). Fluid that fell off
+  // the flume (the loss rule) leaves the simulation here; its mass is kept in the balance.
+  const std::vector<std::uint32_t>& cells = search_.cell_order();
+  std::vector<std::uint32_t> order;  // (a copy: update() below would overwrite the search's)
+  order.reserve(cells.size());
+  for (const std::uint32_t i : cells) {
+    if (P_.kind[i] != Kind::Fluid) continue;
+    if (cfg_.loss.enabled && cfg_.loss.lost(P_.x[i])) {
+      ++lost_count_;
+      lost_mass_ += P_.mass[i];
+      continue;
+    }
+    order.push_back(i);
+  }
+  const std::size_t nf_kept = order.size();
+  if (!walls_in_order)
+    for (const std::uint32_t i : cells)
+      if (P_.kind[i] != Kind::Fluid) order.push_back(i);
   std::vector<Vec3> sv;
   std::vector<double> sd;
   std::vector<Kind> sk;

@@ -59,6 +59,61 @@ TEST(NeighborSearch, PeriodicWrapMatchesBruteForce) {
   }
 }
 
+// The float scan decides most pairs alone; only hits in the thin shell around the radius (its rounding
+// margin, ~1e-6 m here) get the exact double test. Pairs placed at the radius plus or minus a little less than
+// the margin must come out as brute force says: in when closer, out when at or beyond it.
+TEST(NeighborSearch, PairsAtTheRadiusAreDecidedExactly) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const double r = 0.1;
+  std::vector<Vec3> p;
+  const double offsets[] = {-3e-7, -3e-8, -3e-9, 0.0, 3e-9, 3e-8, 3e-7, -2e-6, 2e-6};
+  double y = 0.05;
+  for (const double e : offsets) {
+    for (const Vec3 dir : {Vec3{1, 0, 0}, Vec3{0.6, 0.8, 0}, Vec3{0.48, 0.6, 0.64}}) {
+      const Vec3 a{0.37, y, 0.41};
+      p.push_back(a);
+      p.push_back(a + (r + e) * dir);
+      y += 0.29;
+      if (y > 0.8) y -= 0.73;
+    }
+  }
+  expect_same(p, r, box, {false, false, false}, 3, 1);
+  expect_same(p, r, box, {false, false, false}, 3, 2);
+  // The offsets straddle the radius: some pairs are in and some out, so the test can tell.
+  NeighborhoodSearch ns(r, box, {false, false, false}, 3);
+  ns.update(p);
+  NeighborList nl;
+  ns.find_neighbors(p, nl, 1);
+  const auto ref = brute_force(p, r, ns);
+  std::size_t in = 0;
+  for (std::size_t i = 0; i < p.size(); i += 2) in += std::count(ref[i].begin(), ref[i].end(), i + 1);
+  EXPECT_GT(in, 0u);
+  EXPECT_LT(in, p.size() / 2);
+}
+
+// mark_reachable() flags cells with a value new to each call, not by clearing the grid: every call must see
+// only its own sources, also after the value wraps (255 calls).
+TEST(NeighborSearch, ReachableMarksForgetEarlierCalls) {
+  const Box box{{0, 0, 0}, {1, 0.7, 0.5}};
+  const double r = 0.06;
+  const auto p = random_points(2000, box, 3, 11);
+  std::vector<std::uint8_t> left(p.size()), right(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    left[i] = p[i].x < 0.2;
+    right[i] = p[i].x > 0.8;
+  }
+  NeighborhoodSearch reused(r, box, {false, false, false}, 3);
+  std::vector<std::uint8_t> want_left, want_right, got;
+  NeighborhoodSearch(r, box, {false, false, false}, 3).mark_reachable(p, left, want_left);
+  NeighborhoodSearch(r, box, {false, false, false}, 3).mark_reachable(p, right, want_right);
+  ASSERT_NE(want_left, want_right);
+  for (int call = 0; call < 600; ++call) {
+    const bool l = call % 3 != 0;
+    reused.mark_reachable(p, l ? left : right, got, 1 + call % 2);
+    ASSERT_EQ(got, l ? want_left : want_right) << "call " << call;
+  }
+}
+
 TEST(NeighborSearch, AllInOneCell) {
   const Box box{{0, 0, 0}, {1, 1, 1}};
   auto p = random_points(200, Box{{0.5, 0.5, 0.5}, {0.52, 0.52, 0.52}}, 3, 4);

@@ -2,6 +2,7 @@
 // in 2-D and 3-D, thread-count independence and the unstable-run diagnostics.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "scene_fixture.hpp"
@@ -149,6 +150,46 @@ TEST(Simulation, OnlyViscousRunsKeepWallNormals) {
   Simulation v(snow.solver, build_particles(snow.solver, snow.geometry), 1);
   EXPECT_EQ(v.particles().wall_normal.size(), v.particles().size());
   EXPECT_EQ(v.particles().wall_depth.size(), v.particles().size());
+}
+
+// The Simulation numbers the fluid first, then the walls (the implicit solve's vectors and guesses are sized
+// to the fluid on that account), whatever order the particles come in; walls do not move, so their order
+// stays as it was set at the start through later renumberings, which gather only the fluid.
+TEST(Simulation, NumbersTheFluidFirstAndKeepsTheWallsInPlace) {
+  const Scene s = load_scene("dambreak-2d.json", {{"resolution", {{"dx", 0.05715 / 10}}}});
+  Particles P = build_particles(s.solver, s.geometry);
+  // Interleave: every other particle from the end, so fluid and walls alternate in places.
+  std::vector<std::size_t> order;
+  for (std::size_t a = 0, b = P.size(); a < b;) {
+    order.push_back(--b);
+    if (a < b) order.push_back(a++);
+  }
+  Particles Q;
+  for (const std::size_t i : order) {
+    Q.add(P.x[i], P.v[i], P.rho[i], P.mass[i], P.kind[i]);
+    Q.id.back() = P.id[i];
+  }
+  const auto fluid_first = [](const Particles& R, std::size_t nf) {
+    for (std::size_t i = 0; i < R.size(); ++i)
+      if (R.is_fluid(i) != (i < nf)) return false;
+    return true;
+  };
+  ASSERT_FALSE(fluid_first(Q, Q.count(Kind::Fluid)));
+  Simulation sim(s.solver, Q, 2);
+  const std::size_t nf = sim.fluid_count();
+  ASSERT_EQ(nf, Q.count(Kind::Fluid));
+  ASSERT_TRUE(fluid_first(sim.particles(), nf));
+  const std::vector<std::uint32_t> walls(sim.particles().id.begin() + static_cast<std::ptrdiff_t>(nf),
+                                         sim.particles().id.end());
+  std::vector<std::uint32_t> fluid(sim.particles().id.begin(), sim.particles().id.begin() + static_cast<std::ptrdiff_t>(nf));
+  for (int k = 0; k < 60; ++k) ASSERT_TRUE(sim.step());  // two renumberings (every 25 steps)
+  ASSERT_TRUE(fluid_first(sim.particles(), nf));
+  EXPECT_EQ(std::vector<std::uint32_t>(sim.particles().id.begin() + static_cast<std::ptrdiff_t>(nf), sim.particles().id.end()),
+            walls);
+  std::vector<std::uint32_t> fluid_now(sim.particles().id.begin(), sim.particles().id.begin() + static_cast<std::ptrdiff_t>(nf));
+  std::sort(fluid.begin(), fluid.end());
+  std::sort(fluid_now.begin(), fluid_now.end());
+  EXPECT_EQ(fluid_now, fluid);
 }
 
 TEST(Simulation, UnstableRunStopsWithDiagnosticAndFiniteState) {
