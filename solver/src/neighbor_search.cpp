@@ -197,7 +197,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   const std::vector<std::uint8_t> none(sorted_.size() + 16, 0);  // no fluid flags: every candidate is wanted
   const double r_float = radius_ + detail::margin_for(extent);
   // Hits within the radius less the margin are within the radius in double too: only the thin shell between
-  // the two (about 0.1 % of the hits on the Kato flume) is tested exactly.
+  // the two (about 0.1 % of the hits on the Kato flume, by volume) is tested exactly.
   const double r_certain = std::max(0.0, radius_ - detail::margin_for(extent));
   detail::RowScan scan{xs.data(), ys.data(), zs.data(), none.data(), sorted_.data(),
                        static_cast<float>(r_float * r_float), {0, 0, 0}, {0, 0, 0},
