@@ -1,6 +1,7 @@
 #include "snowsph/simulation.hpp"
 
 #include <algorithm>
+#include <numeric>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -215,17 +216,15 @@ void Simulation::reorder_by_cell() {
   } else {
     dv_prev_ok_ = false;
   }
-  passive_.resize(P_.size());
-  fluid_mask_.resize(P_.size());
-  fluid_idx_.clear();
-  for (std::size_t i = 0; i < P_.size(); ++i) {
-    passive_[i] = P_.kind[i] != Kind::Fluid;
-    fluid_mask_[i] = !passive_[i];
-    if (!passive_[i]) fluid_idx_.push_back(static_cast<std::uint32_t>(i));
-  }
-  n_fluid_ = fluid_idx_.size();
-  if (n_fluid_ != nf_kept || (n_fluid_ > 0 && fluid_idx_.back() != n_fluid_ - 1))
-    throw std::logic_error("reorder_by_cell: the fluid is not numbered first");  // (cannot happen: partitioned above)
+  // The masks and the fluid's indices follow from the order: particles [0, nf_kept) are the fluid.
+  const auto nfk = static_cast<std::ptrdiff_t>(nf_kept);
+  passive_.assign(P_.size(), 1);
+  std::fill(passive_.begin(), passive_.begin() + nfk, std::uint8_t{0});
+  fluid_mask_.assign(P_.size(), 0);
+  std::fill(fluid_mask_.begin(), fluid_mask_.begin() + nfk, std::uint8_t{1});
+  fluid_idx_.resize(nf_kept);
+  std::iota(fluid_idx_.begin(), fluid_idx_.end(), std::uint32_t{0});
+  n_fluid_ = nf_kept;
   bin_mask_.clear();
   ++numbering_;  // the viscous solver's factor, in the old numbering, is now void
 }
