@@ -126,6 +126,13 @@ void Simulation::evaluate_fused(bool viscous) {
     const std::uint32_t n_row = k1 - k0;
     float* S = row_scratch_[static_cast<std::size_t>(omp_get_thread_num())].data()->v;
     detail::gather_records(rec, idx + k0, n_row, S, st);
+    // The pair loops run over whole blocks of 16 lanes: gather_records() fills the last block's spare lanes
+    // with the row's last partner, and a zero mass and volume there make every sum below take exactly zero
+    // from them (each term carries m_j or V_j). Without this, each row's last n_row % 16 partners went
+    // through the compiler's scalar remainder loop: about a tenth of the entries at a sixteenth of the speed
+    // (docs/performance.md, session 14).
+    const std::uint32_t n_pad = (n_row + 15u) & ~15u;
+    for (std::uint32_t q = n_row; q < n_pad; ++q) { S[6 * st + q] = 0.0f; S[15 * st + q] = 0.0f; }
     const float* __restrict sx = S;
     const float* __restrict sy = S + st;
     const float* __restrict sz = S + 2 * st;
@@ -137,7 +144,7 @@ void Simulation::evaluate_fused(bool viscous) {
       // A boundary particle: continuity only (eq 24); its partners are all fluid.
       float drho = 0;
 #pragma omp simd reduction(+ : drho)
-      for (std::uint32_t q = 0; q < n_row; ++q) {
+      for (std::uint32_t q = 0; q < n_pad; ++q) {
         const float dx = axis_delta<Periodic>(xi, sx[q], Lx), dy = axis_delta<Periodic>(yi, sy[q], Ly),
                     dz = axis_delta<Periodic>(zi, sz[q], Lz);
         const float r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
@@ -211,6 +218,7 @@ void Simulation::evaluate_fused(bool viscous) {
         duy[q] = static_cast<float>(vyd - V[j3 + 1]);
         duz[q] = static_cast<float>(vzd - V[j3 + 2]);
       }
+      for (std::uint32_t q = n_row; q < n_pad; ++q) dux[q] = duy[q] = duz[q] = 0.0f;  // (finite, times V_j = 0)
     }
     // The rest of the row, compiled twice: with one division shared (same) and without.
     const auto finish_row = [&](auto same) {
@@ -220,7 +228,7 @@ void Simulation::evaluate_fused(bool viscous) {
       if (viscous) {
         const float vol_i = ri[15];  // m_i / rho_eff_i as the partners' rows see it
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
-        for (std::uint32_t q = 0; q < n_row; ++q) {
+        for (std::uint32_t q = 0; q < n_pad; ++q) {
           const PairTerms t = pair_terms(q, same);
           drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
           // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
@@ -240,7 +248,7 @@ void Simulation::evaluate_fused(bool viscous) {
         std::copy(sw, sw + n_row, pair_w + k0);
       } else {
 #pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
-        for (std::uint32_t q = 0; q < n_row; ++q) {
+        for (std::uint32_t q = 0; q < n_pad; ++q) {
           const PairTerms t = pair_terms(q, same);
           drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
         }
