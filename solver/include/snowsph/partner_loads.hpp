@@ -50,7 +50,11 @@ inline void gather_records(const Record* rec, const std::uint32_t* idx, std::siz
   constexpr __mmask8 all8 = 0xFF;
   for (; q < n; q += 16) {
     __m512 v[16];
-    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(q + l, n - 1)]].v);
+    if (q + 16 <= n) {
+      for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[q + l]].v);
+    } else {
+      for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(q + l, n - 1)]].v);
+    }
     // Entries a, b, c, d = records 4g .. 4g+3. Step 1 interleaves pairs of entries element by element
     // within each 128-bit chunk, step 2 pairs of those, so that R[4g + f] holds, chunk by chunk, fields
     // f, f + 4, f + 8, f + 12 of the group's four entries.
