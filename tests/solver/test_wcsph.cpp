@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "scene_fixture.hpp"
 #include "snowsph/simulation.hpp"
@@ -134,6 +135,58 @@ TEST(Simulation, ResultsIndependentOfThreadCount) {
     ASSERT_EQ(one.particles().x[i].x, two.particles().x[i].x);
     ASSERT_EQ(one.particles().x[i].y, two.particles().x[i].y);
   }
+}
+
+// The one-pass rates (rates_fused.cpp: float pair loops over whole blocks of 16 lanes, the last block's spare
+// lanes padded with zero mass) against the two-pass loops of rates.cpp, in double: those an explicit viscous
+// material takes, here with a viscosity of 1e-12 Pa s (its term is some 1e-10 of the others). The water has
+// flowed for 30 steps, so pressures, velocities and the wall densities all take part. Every particle's
+// density rate and every fluid particle's acceleration, against the scale of the terms summed.
+TEST(Simulation, OnePassRatesMatchTheDoubleLoops) {
+  const Scene s = load_scene("dambreak-3d.json", {{"resolution", {{"dx", 0.02}}}});
+  Simulation flow(s.solver, build_particles(s.solver, s.geometry), 2);
+  for (int k = 0; k < 30; ++k) ASSERT_TRUE(flow.step());
+  // The flowed state, by id, on freshly built particles (which keep the walls' normals for the viscous run).
+  Particles state = build_particles(s.solver, s.geometry);
+  const Particles& moved = flow.particles();
+  ASSERT_EQ(moved.size(), state.size());
+  for (std::size_t i = 0; i < moved.size(); ++i) {
+    const std::size_t j = moved.id[i];
+    ASSERT_EQ(state.id[j], moved.id[i]);
+    state.x[j] = moved.x[i]; state.v[j] = moved.v[i]; state.rho[j] = moved.rho[i];
+  }
+  SolverConfig ref_cfg = s.solver;
+  ref_cfg.material.viscosity = 1e-12;
+  ref_cfg.material.treatment = ViscosityTreatment::Explicit;
+  ASSERT_TRUE(ref_cfg.material.viscous());
+  Simulation fast(s.solver, state, 2), ref(ref_cfg, state, 2);
+  fast.compute_rates();
+  ref.compute_rates();
+  const Particles& P = fast.particles();
+  ASSERT_EQ(P.size(), ref.particles().size());
+  double drho_scale = 0, acc_scale = 0, speed = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    ASSERT_EQ(P.id[i], ref.particles().id[i]);  // the same numbering
+    drho_scale = std::max(drho_scale, std::abs(ref.density_rate()[i]));
+    if (P.is_fluid(i)) acc_scale = std::max(acc_scale, norm(ref.acceleration(i) - s.solver.gravity));
+    speed = std::max(speed, norm(P.v[i]));
+  }
+  ASSERT_GT(speed, 0.05);  // the water moves
+  ASSERT_GT(drho_scale, 0.0);
+  double drho_err = 0, acc_err = 0, wall_drho = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    drho_err = std::max(drho_err, std::abs(fast.density_rate()[i] - ref.density_rate()[i]));
+    if (!P.is_fluid(i)) wall_drho = std::max(wall_drho, std::abs(ref.density_rate()[i]));
+    if (P.is_fluid(i)) acc_err = std::max(acc_err, norm(fast.acceleration(i) - ref.acceleration(i)));
+  }
+  EXPECT_GT(wall_drho, 0.0);  // the walls' continuity rows take part
+  // Float pair terms: about 1e-7 of each term, summed over some 60 partners (measured: 6.4e-7 of the scale
+  // for the density rate, 6.1e-7 for the acceleration; with the spare lanes keeping their partner's mass,
+  // 0.69 and 0.032).
+  EXPECT_LT(drho_err, 1e-5 * drho_scale) << "density rate " << drho_err << " of " << drho_scale;
+  EXPECT_LT(acc_err, 1e-5 * acc_scale) << "acceleration " << acc_err << " of " << acc_scale;
+  std::printf("[ rates ] density rate %.3g of %.3g, acceleration %.3g of %.3g m/s^2\n", drho_err, drho_scale,
+              acc_err, acc_scale);
 }
 
 // A scene pays only for what it uses: the walls' normal and depth serve the viscous terms' no-slip velocity
