@@ -129,8 +129,8 @@ void Simulation::evaluate_fused(bool viscous) {
     // The pair loops run over whole blocks of 16 lanes: gather_records() fills the last block's spare lanes
     // with the row's last partner, and a zero mass and volume there make every sum below take exactly zero
     // from them (each term carries m_j or V_j). Without this, each row's last n_row % 16 partners went
-    // through the compiler's scalar remainder loop: about a tenth of the entries at a sixteenth of the speed
-    // (docs/performance.md, session 14).
+    // through the compiler's scalar remainder loop at a sixteenth of the speed: on the Kato flume about a
+    // tenth of a fluid row (66 entries) and all of a wall's (9); docs/performance.md, session 14.
     const std::uint32_t n_pad = (n_row + 15u) & ~15u;
     for (std::uint32_t q = n_row; q < n_pad; ++q) { S[6 * st + q] = 0.0f; S[15 * st + q] = 0.0f; }
     const float* __restrict sx = S;
