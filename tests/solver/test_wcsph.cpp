@@ -164,21 +164,19 @@ TEST(Simulation, OnePassRatesMatchTheDoubleLoops) {
   ref.compute_rates();
   const Particles& P = fast.particles();
   ASSERT_EQ(P.size(), ref.particles().size());
-  double drho_scale = 0, acc_scale = 0, speed = 0;
+  double drho_scale = 0, acc_scale = 0, speed = 0, drho_err = 0, acc_err = 0, wall_drho = 0;
   for (std::size_t i = 0; i < P.size(); ++i) {
     ASSERT_EQ(P.id[i], ref.particles().id[i]);  // the same numbering
-    drho_scale = std::max(drho_scale, std::abs(ref.density_rate()[i]));
-    if (P.is_fluid(i)) acc_scale = std::max(acc_scale, norm(ref.acceleration(i) - s.solver.gravity));
+    const double drho = ref.density_rate()[i];
+    drho_scale = std::max(drho_scale, std::abs(drho));
+    drho_err = std::max(drho_err, std::abs(fast.density_rate()[i] - drho));
     speed = std::max(speed, norm(P.v[i]));
+    if (!P.is_fluid(i)) { wall_drho = std::max(wall_drho, std::abs(drho)); continue; }
+    acc_scale = std::max(acc_scale, norm(ref.acceleration(i) - s.solver.gravity));
+    acc_err = std::max(acc_err, norm(fast.acceleration(i) - ref.acceleration(i)));
   }
   ASSERT_GT(speed, 0.05);  // the water moves
   ASSERT_GT(drho_scale, 0.0);
-  double drho_err = 0, acc_err = 0, wall_drho = 0;
-  for (std::size_t i = 0; i < P.size(); ++i) {
-    drho_err = std::max(drho_err, std::abs(fast.density_rate()[i] - ref.density_rate()[i]));
-    if (!P.is_fluid(i)) wall_drho = std::max(wall_drho, std::abs(ref.density_rate()[i]));
-    if (P.is_fluid(i)) acc_err = std::max(acc_err, norm(fast.acceleration(i) - ref.acceleration(i)));
-  }
   EXPECT_GT(wall_drho, 0.0);  // the walls' continuity rows take part
   // Float pair terms: about 1e-7 of each term, summed over some 60 partners (measured: 6.4e-7 of the scale
   // for the density rate, 6.1e-7 for the acceleration; with the spare lanes keeping their partner's mass,
