@@ -16,13 +16,30 @@
 
 namespace snowsph::test {
 
-// A fresh, empty folder under the system's temp dir, unique to this process.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+// A fresh, empty folder under the system's temp dir, unique to this process, removed with the object (the
+// tests once left one folder per run behind: ~750 in /tmp over a few days).
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name)
+      : path_(std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()))) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;  // (a destructor does not throw; a folder left behind is harmless)
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  operator const std::filesystem::path&() const { return path_; }
+  std::filesystem::path operator/(const std::filesystem::path& p) const { return path_ / p; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline ScratchDir temp_dir(const std::string& name) { return ScratchDir(name); }
 
 inline Scene load_scene(const std::string& name, const nlohmann::json& patch = nlohmann::json::object()) {
   std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + name);

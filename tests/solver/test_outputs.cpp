@@ -15,6 +15,7 @@
 #include "snowsph/vtk_writer.hpp"
 
 using namespace snowsph;
+using test::temp_dir;
 
 namespace {
 std::string slurp(const std::filesystem::path& p) {
@@ -23,13 +24,6 @@ std::string slurp(const std::filesystem::path& p) {
   s << f.rdbuf();
   return s.str();
 }
-std::filesystem::path temp_dir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("snowsph-test-" + name + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
-
 // Parses a .vtp written by write_vtp: every DataArray's appended block must have the announced size.
 void check_vtp(const std::string& text, std::size_t expect_points) {
   std::smatch m;
@@ -95,7 +89,6 @@ TEST(Outputs, VtpLargerThanTheWriteBufferHoldsEveryValue) {
            static_cast<std::uint8_t>(kinds[i]) != (i % 2) || off != static_cast<std::int64_t>(i + 1);
   }
   EXPECT_EQ(bad, 0u);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
@@ -137,5 +130,4 @@ TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
   EXPECT_EQ(run_summary(s, res, 1)["openmp_wait_policy"], "unset");
   if (policy) setenv("OMP_WAIT_POLICY", saved.c_str(), 1);
   EXPECT_FALSE(std::filesystem::exists(dir / "summary.json.tmp"));
-  std::filesystem::remove_all(dir);
 }

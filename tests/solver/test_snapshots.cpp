@@ -207,7 +207,6 @@ TEST(Snapshot, FramesLargerThanTheWriteBufferGoOutWhole) {
   EXPECT_EQ(bad, 0u);
   H5Gclose(b);
   H5Fclose(fid);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Snapshot, BoundaryEveryFrameWritesAllParticlesWithKind) {
