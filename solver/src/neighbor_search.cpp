@@ -205,9 +205,9 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   detail::set_periods(periods(), scan.period, scan.inv_period);
   const std::size_t capacity = 27 * max_cell_count() + 16;
   const bool periodic = any_periodic();
-  // Calls f(j) for every j != i within the radius of point i, in a fixed order (rows of cells, then slots).
-  // buf holds 2 capacity entries: the hits, then their doubt flags.
-  auto visit = [&](std::size_t i, std::uint32_t* buf, auto&& f) {
+  // Writes every j != i within the radius of point i to buf, in a fixed order (rows of cells, then slots), and
+  // returns their number. buf holds 2 capacity entries: the candidates, then their doubt flags.
+  auto row_hits = [&](std::size_t i, std::uint32_t* buf) {
     SlotRange ranges[kMaxRanges];
     const int nr = candidate_ranges(points[i], radius_, ranges);
     const Vec3 p = points[i] - domain_.min;
@@ -216,42 +216,87 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     std::uint32_t* doubt = buf + capacity;
     const std::size_t m = periodic ? detail::scan_rows<true>(scan, ranges, nr, px, py, pz, self, false, buf, doubt)
                                    : detail::scan_rows<false>(scan, ranges, nr, px, py, pz, self, false, buf, doubt);
+    std::size_t kept = 0;
     for (std::size_t k = 0; k < m; ++k) {
       if (doubt[k]) {
         const Vec3 d = displacement(points[i], points[buf[k]]);
         if (!(dot(d, d) < r2)) continue;
       }
-      f(buf[k]);
+      buf[kept++] = buf[k];
     }
+    return kept;
   };
   // Two passes over the searched points, counting and then writing each list in its place, so the list is
-  // built in `out` alone (no second copy of it in per-thread buffers: the list is most of a simulation's
-  // memory). Passive points are not searched (scanning 3^dim cells for each of many wall particles would
-  // cost more than all the fluid); their lists are the transpose of the searched points' passive neighbours.
+  // built in `out` (no second copy of a large list: the list is most of a simulation's memory). The first
+  // pass also keeps the hits of whole chunks of rows while this thread's share of keep_limit_ lasts, and the
+  // second copies those instead of searching again: on the Kato flume (1.8 10^6 entries) every row is kept,
+  // and a build searches once; at 10^6 particles most rows are searched twice, for 16 MiB.
+  // Passive points are not searched (scanning 3^dim cells for each of many wall particles would cost more
+  // than all the fluid); their lists are the transpose of the searched points' passive neighbours.
   std::vector<std::uint32_t>& fill = scratch_b_;  // passive points: list length, then next free slot
   fill.assign(passive ? n : 0, 0);
+  // Each thread counts its rows' passive partners in a counter array of its own, added up after the pass
+  // (no atomic increment per passive partner).
+  std::vector<std::uint32_t>& fill_t = scratch_c_;
+  fill_t.resize(passive ? n * static_cast<std::size_t>(nt) : 0);
   // With passive points, a searched point's active partners are written first (the implicit solve's products
   // read only those: a passive partner's unknown is 0); split[i] holds their count until the offsets are known.
   if (passive) out.split.assign(n, 0);
   else out.split.clear();
+  constexpr std::size_t kChunk = 256;  // rows per scheduled chunk, and per kept block
+  constexpr std::uint64_t kNotKept = ~std::uint64_t{0};
+  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  chunk_kept_.assign(chunks, kNotKept);  // thread << 40 | first entry in keep_[thread]
+  const std::size_t keep_share = keep_limit_ / static_cast<std::size_t>(nt);
+  if (keep_.size() != static_cast<std::size_t>(nt) || keep_share_ != keep_share) {
+    // Left uninitialised (new[] without a value): only the pages written become resident.
+    keep_.clear();
+    for (int u = 0; u < nt; ++u) keep_.emplace_back(keep_share > 0 ? new std::uint32_t[keep_share] : nullptr);
+    keep_share_ = keep_share;
+  }
 #pragma omp parallel num_threads(nt)
   {
   std::vector<std::uint32_t> buf(2 * capacity);
-#pragma omp for schedule(dynamic, 256)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!searched(i)) continue;
-    std::uint32_t c = 0, c_active = 0;
-    visit(i, buf.data(), [&](std::uint32_t j) {
-      ++c;
-      if (passive && (*passive)[j]) {
-#pragma omp atomic
-        ++fill[j];
-      } else {
-        ++c_active;
+  const auto t = static_cast<std::size_t>(omp_get_thread_num());
+  std::uint32_t* const kept = keep_[t].get();
+  std::size_t kept_n = 0;
+  std::uint32_t* const my_fill = passive ? fill_t.data() + t * n : nullptr;
+  if (passive) std::fill(my_fill, my_fill + n, 0u);
+#pragma omp for schedule(dynamic, 1)
+  for (std::size_t ch = 0; ch < chunks; ++ch) {
+    const std::size_t first = kept_n;
+    bool keeping = keep_share > 0;
+    for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+      if (!searched(i)) continue;
+      const std::size_t m = row_hits(i, buf.data());
+      std::uint32_t c_active = static_cast<std::uint32_t>(m);
+      if (passive) {
+        for (std::size_t k = 0; k < m; ++k) {
+          const std::uint32_t j = buf[k];
+          const std::uint32_t is_passive = (*passive)[j] != 0;
+          my_fill[j] += is_passive;
+          c_active -= is_passive;
+        }
+        out.split[i] = c_active;
       }
-    });
-    out.offset[i + 1] = c;
-    if (passive) out.split[i] = c_active;
+      out.offset[i + 1] = static_cast<std::uint32_t>(m);
+      if (keeping && kept_n + m <= keep_share) {
+        std::copy(buf.data(), buf.data() + m, kept + kept_n);
+        kept_n += m;
+      } else {
+        keeping = false;
+      }
+    }
+    if (keeping) chunk_kept_[ch] = std::uint64_t{t} << 40 | first;
+    else kept_n = first;  // (this chunk's rows are searched again)
+  }
+  if (passive) {  // (after the loop's barrier: every thread's counts are in)
+#pragma omp for schedule(static)
+    for (std::size_t j = 0; j < n; ++j) {
+      std::uint32_t c = 0;
+      for (int u = 0; u < nt; ++u) c += fill_t[static_cast<std::size_t>(u) * n + j];
+      fill[j] = c;
+    }
   }
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -263,17 +308,26 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
 #pragma omp parallel num_threads(nt)
   {
   std::vector<std::uint32_t> buf(2 * capacity);
-#pragma omp for schedule(dynamic, 256)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!searched(i)) continue;
-    std::uint32_t* dst = out.index.data() + out.offset[i];
-    if (!passive) {
-      visit(i, buf.data(), [&](std::uint32_t j) { *dst++ = j; });
-      continue;
+#pragma omp for schedule(dynamic, 1)
+  for (std::size_t ch = 0; ch < chunks; ++ch) {
+    const std::uint64_t at = chunk_kept_[ch];
+    const std::uint32_t* src = at == kNotKept ? nullptr : keep_[at >> 40].get() + (at & ((std::uint64_t{1} << 40) - 1));
+    for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+      if (!searched(i)) continue;
+      // The row's hits in search order: the first pass's copy, or searched again.
+      const std::uint32_t m = out.offset[i + 1] - out.offset[i];
+      const std::uint32_t* hits = src;
+      if (src) src += m;
+      else { row_hits(i, buf.data()); hits = buf.data(); }
+      std::uint32_t* dst = out.index.data() + out.offset[i];
+      if (!passive) {
+        std::copy(hits, hits + m, dst);
+        continue;
+      }
+      std::uint32_t* dst_passive = dst + out.split[i];
+      for (std::uint32_t k = 0; k < m; ++k) *((*passive)[hits[k]] ? dst_passive : dst)++ = hits[k];
+      out.split[i] += out.offset[i];
     }
-    std::uint32_t* dst_passive = dst + out.split[i];
-    visit(i, buf.data(), [&](std::uint32_t j) { *((*passive)[j] ? dst_passive : dst)++ = j; });
-    out.split[i] += out.offset[i];
   }
   }
   if (!passive) return;

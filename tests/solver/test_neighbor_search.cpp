@@ -208,6 +208,50 @@ TEST(NeighborSearch, PassivePairsSkipped) {
   EXPECT_EQ(one.split, nl.split);
 }
 
+// find_neighbors() keeps the first pass's hits for its second (within a budget of entries) and searches
+// again only the rows beyond it: every budget must give the same list, split included, as searching twice.
+TEST(NeighborSearch, KeptHitsGiveTheListOfASecondSearch) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const auto p = random_points(3000, box, 3, 13);  // 12 chunks of 256 rows
+  std::vector<std::uint8_t> passive(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) passive[i] = i % 3 == 0;
+  NeighborhoodSearch ns(0.1, box, {false, false, false}, 3);
+  ns.update(p);
+  ns.set_keep_limit(0);  // every row searched twice
+  NeighborList twice;
+  ns.find_neighbors(p, twice, 2, nullptr, &passive);
+  ASSERT_GT(twice.total(), 3000u);
+  const auto ref = brute_force(p, 0.1, ns);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    std::vector<std::uint32_t> want;
+    for (auto j : ref[i]) if (!(passive[i] && passive[j])) want.push_back(j);
+    std::vector<std::uint32_t> got(twice.index.begin() + twice.offset[i], twice.index.begin() + twice.offset[i + 1]);
+    std::sort(got.begin(), got.end());
+    ASSERT_EQ(got, want) << "point " << i;
+  }
+  // A third of the entries (some chunks kept, the rest searched again), all of them, and the default budget;
+  // then the default again (the kept buffers reused).
+  for (const std::size_t limit : {twice.total() / 3, twice.total(), NeighborhoodSearch::kKeepEntries,
+                                  NeighborhoodSearch::kKeepEntries}) {
+    ns.set_keep_limit(limit);
+    for (int threads : {1, 2}) {
+      NeighborList nl;
+      ns.find_neighbors(p, nl, threads, nullptr, &passive);
+      EXPECT_EQ(nl.offset, twice.offset) << limit << " entries kept, " << threads << " threads";
+      EXPECT_EQ(nl.index, twice.index) << limit << " entries kept, " << threads << " threads";
+      EXPECT_EQ(nl.split, twice.split) << limit << " entries kept, " << threads << " threads";
+    }
+  }
+  // Without passive points too.
+  NeighborList plain_twice, plain;
+  ns.set_keep_limit(0);
+  ns.find_neighbors(p, plain_twice, 2);
+  ns.set_keep_limit(NeighborhoodSearch::kKeepEntries);
+  ns.find_neighbors(p, plain, 2);
+  EXPECT_EQ(plain.index, plain_twice.index);
+  EXPECT_EQ(plain.offset, plain_twice.offset);
+}
+
 TEST(NeighborSearch, RejectsTooShortPeriodicAxis) {
   EXPECT_THROW(NeighborhoodSearch(0.4, {{0, 0, 0}, {1, 1, 1}}, {true, false, false}, 3), std::invalid_argument);
 }

@@ -5,7 +5,9 @@
 // No global state: each simulation owns its search object.
 #pragma once
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "snowsph/vec.hpp"
@@ -79,6 +81,11 @@ class NeighborhoodSearch {
   void find_neighbors(const std::vector<Vec3>& points, NeighborList& out, int threads,
                       const std::vector<std::uint8_t>* wanted = nullptr,
                       const std::vector<std::uint8_t>* passive = nullptr) const;
+  // find_neighbors() searches each point once and keeps the hits for its second pass, which writes them in
+  // their place, in buffers of at most this many entries in all (4 B each); rows beyond it are searched
+  // again in that pass (the result is the same either way). Default kKeepEntries.
+  static constexpr std::size_t kKeepEntries = std::size_t{1} << 22;  // 16 MiB
+  void set_keep_limit(std::size_t entries) { keep_limit_ = entries; }
 
   // x_a - x_b with the minimum-image convention on periodic axes.
   Vec3 displacement(const Vec3& a, const Vec3& b) const {
@@ -159,6 +166,13 @@ class NeighborhoodSearch {
   mutable std::vector<std::uint8_t> cell_flag_;  // mark_reachable() scratch, one byte per cell: == flag_mark_ when flagged
   mutable std::uint8_t flag_mark_ = 0;
   mutable std::vector<std::uint32_t> scratch_b_;  // find_neighbors(): passive points' list lengths, kept to avoid reallocation
+  mutable std::vector<std::uint32_t> scratch_c_;  // find_neighbors(): the same counted by each thread
+  // find_neighbors(): each thread's kept hits, and where each chunk of rows was kept (kept across calls: no
+  // page faults per build)
+  std::size_t keep_limit_ = kKeepEntries;
+  mutable std::vector<std::unique_ptr<std::uint32_t[]>> keep_;
+  mutable std::size_t keep_share_ = 0;  // entries of each keep_ buffer
+  mutable std::vector<std::uint64_t> chunk_kept_;
 };
 
 }  // namespace snowsph
