@@ -89,9 +89,13 @@ void Simulation::evaluate(bool viscosity_needed) {
   // list build). The records are float (partner_loads.hpp); the density as its departure from rho0, whose
   // differences the diffusion takes (float keeps 7 digits of the departure, not of rho); the volume as
   // m / rho_eff, which is m / rho for fluid (the diffusion's, on fluid pairs only) and the velocity
-  // gradient's and the pair weight's for everyone.
+  // gradient's and the pair weight's for everyone. A fluid particle has no wall normal and depth: with
+  // viscosity its record carries there the part of its velocity that float dropped, v - float(v), so that
+  // the velocity gradient takes differences as exact as from the double velocities (rates_fused.cpp),
+  // without three gathers of them per entry.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
+  const bool velocity_rest = fused && cfg_.material.viscous();
   // Each thread takes the fluid (and walls) whose state it advanced in the predictor or corrector.
 #pragma omp parallel num_threads(threads_)
   for_each_active([&](std::size_t i) {
@@ -114,6 +118,10 @@ void Simulation::evaluate(bool viscosity_needed) {
         const Vec3 n_w = wall_data ? P_.wall_normal[i] : Vec3{};
         f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);
         f[14] = wall_data ? static_cast<float>(P_.wall_depth[i]) : 0.0f;
+      }
+      if (velocity_rest && P_.is_fluid(i)) {
+        f[11] = static_cast<float>(v[i].x - double{f[3]}); f[12] = static_cast<float>(v[i].y - double{f[4]});
+        f[13] = static_cast<float>(v[i].z - double{f[5]});
       }
     }
   });

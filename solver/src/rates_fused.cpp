@@ -54,8 +54,8 @@ void Simulation::evaluate_fused(bool viscous) {
       for (const std::uint32_t i : active_) longest = std::max<std::size_t>(longest, off[i + 1] - off[i]);
     scratch_stride_ = detail::scratch_stride(longest);
     row_scratch_.resize(static_cast<std::size_t>(threads_));
-    // 16 fields of stride floats (stride Records), the row's pair weights and its three velocity differences
-    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + 4 * scratch_stride_ / detail::kRecord);
+    // 16 fields of stride floats (stride Records), and the row's pair weights
+    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + scratch_stride_ / detail::kRecord);
     scratch_build_ = list_builds_;
   }
   const std::size_t st = scratch_stride_;
@@ -165,10 +165,8 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict sdepth = S + 14 * st;
     const float* __restrict svol = S + 15 * st;  // m_j / rho_eff_j (rates.cpp)
     float* __restrict sw = S + 16 * st;
-    float* __restrict dux = S + 17 * st;
-    float* __restrict duy = S + 18 * st;
-    float* __restrict duz = S + 19 * st;
     const float rhoi = ri[8], drhoi = ri[9], pr2i = ri[10];
+    const float lxi = ri[11], lyi = ri[12], lzi = ri[13];  // a fluid record's v - float(v) (rates.cpp)
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
     // velocity gradient reuses. Inlined into the vector loops below.
     struct PairTerms {
@@ -203,25 +201,9 @@ void Simulation::evaluate_fused(bool viscous) {
       t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
       return t;
     };
-    // The velocity gradient's fluid differences v_i - v_j from the double velocities, then rounded: from
-    // the float records they would carry the rounding of each velocity (4.8e-7 m/s at 4 m/s), a shear
-    // rate of about 1e-4 1/s inside a sliding plug, where the Papanastasiou term's m gamma (m = 1000 s)
-    // must resolve 1e-3 1/s. Three gathers per entry, in the half-step evaluation only.
-    if (viscous) {
-      const double* V = &P_.v.data()->x;
-      const double vxd = P_.v[i].x, vyd = P_.v[i].y, vzd = P_.v[i].z;
-      const std::uint32_t* row = idx + k0;
-#pragma omp simd
-      for (std::uint32_t q = 0; q < n_row; ++q) {
-        const std::size_t j3 = 3 * std::size_t{row[q]};
-        dux[q] = static_cast<float>(vxd - V[j3]);
-        duy[q] = static_cast<float>(vyd - V[j3 + 1]);
-        duz[q] = static_cast<float>(vzd - V[j3 + 2]);
-      }
-      for (std::uint32_t q = n_row; q < n_pad; ++q) dux[q] = duy[q] = duz[q] = 0.0f;  // (finite, times V_j = 0)
-    }
-    // The rest of the row, compiled twice: with one division shared (same) and without.
-    const auto finish_row = [&](auto same) {
+    // The rest of the row, compiled twice: with one division shared (same) and without. Inlined by force: when
+    // GCC left it a function of its own, the pair loops ran 3.5 times slower (docs/performance.md, session 15).
+    const auto finish_row = [&](auto same) __attribute__((always_inline)) {
       float drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
       float gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
       // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
@@ -236,7 +218,14 @@ void Simulation::evaluate_fused(bool viscous) {
           const float ratio = sdepth[q] / std::max(d_i, 1e-30f);
           const float wall_scale = 1.0f + (d_i > sdepth[q] / beta_max ? ratio : beta_max);
           const float wx = wall_scale * vxi, wy = wall_scale * vyi, wz = wall_scale * vzi;
-          const float ux = t.fj > 0 ? dux[q] : wx, uy = t.fj > 0 ? duy[q] : wy, uz = t.fj > 0 ? duz[q] : wz;
+          // A fluid partner's difference v_i - v_j to float precision of the difference itself, not of the
+          // velocities: the float parts' difference (exact when the two are within a factor 2, by Sterbenz's
+          // lemma; a sliding plug's are) plus the difference of the parts float dropped, which a fluid record
+          // carries where a wall's carries its normal. From the float velocities alone each difference would
+          // carry their rounding (4.8e-7 m/s at 4 m/s), a shear rate of about 1e-4 1/s inside a sliding plug,
+          // where the Papanastasiou term's m gamma (m = 1000 s) must resolve 1e-3 1/s.
+          const float fx = t.vx + (lxi - snx[q]), fy = t.vy + (lyi - sny[q]), fz = t.vz + (lzi - snz[q]);
+          const float ux = t.fj > 0 ? fx : wx, uy = t.fj > 0 ? fy : wy, uz = t.fj > 0 ? fz : wz;
           const float vol = svol[q];
           sw[q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
           gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
