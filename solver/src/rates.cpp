@@ -120,8 +120,14 @@ void Simulation::evaluate(bool viscosity_needed) {
         f[14] = wall_data ? static_cast<float>(P_.wall_depth[i]) : 0.0f;
       }
       if (velocity_rest && P_.is_fluid(i)) {
-        f[11] = static_cast<float>(v[i].x - double{f[3]}); f[12] = static_cast<float>(v[i].y - double{f[4]});
-        f[13] = static_cast<float>(v[i].z - double{f[5]});
+        // From the velocity rounded afresh, not read back from f[3..5]: that load, across the stores just made,
+        // missed the store forwarding and cost more than the rest of the loop. The empty asm makes the rounded
+        // values opaque to the optimiser: without it GCC 12's vectoriser turned double(float(v)) back into v
+        // for x and y here, and the low parts came out zero (test Viscous.BinghamViscosityIgnoresAUniformVelocity).
+        float hx = static_cast<float>(v[i].x), hy = static_cast<float>(v[i].y), hz = static_cast<float>(v[i].z);
+        asm("" : "+v"(hx), "+v"(hy), "+v"(hz));
+        f[11] = static_cast<float>(v[i].x - double{hx}); f[12] = static_cast<float>(v[i].y - double{hy});
+        f[13] = static_cast<float>(v[i].z - double{hz});
       }
     }
   });
