@@ -199,6 +199,7 @@ Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
   NeighborList nl;
   std::vector<std::uint8_t> wanted(P.size(), 0);
   std::fill(wanted.begin() + static_cast<std::ptrdiff_t>(nf), wanted.end(), 1);
+  ns.set_keep_limit(0);  // (a one-off search on one thread: not worth the buffer's 16 MiB)
   ns.find_neighbors(P.x, nl, 1, &wanted);
   for (std::size_t i = nf; i < P.size(); ++i) {
     double s = -1e300;

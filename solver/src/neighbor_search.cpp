@@ -228,8 +228,8 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   };
   // Two passes over the searched points, counting and then writing each list in its place, so the list is
   // built in `out` (no second copy of a large list: the list is most of a simulation's memory). The first
-  // pass also keeps the hits of whole chunks of rows while this thread's share of keep_limit_ lasts, and the
-  // second copies those instead of searching again: on the Kato flume (1.8 10^6 entries) every row is kept,
+  // pass also keeps the hits of whole chunks of rows while keep_limit_ lasts, and the second copies those
+  // instead of searching again: on the Kato flume (1.8 10^6 entries) every row is kept,
   // and a build searches once; at 10^6 particles most rows are searched twice, for 16 MiB.
   // Passive points are not searched (scanning 3^dim cells for each of many wall particles would cost more
   // than all the fluid); their lists are the transpose of the searched points' passive neighbours.
@@ -246,26 +246,25 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   constexpr std::size_t kChunk = 256;  // rows per scheduled chunk, and per kept block
   constexpr std::uint64_t kNotKept = ~std::uint64_t{0};
   const std::size_t chunks = (n + kChunk - 1) / kChunk;
-  chunk_kept_.assign(chunks, kNotKept);  // thread << 40 | first entry in keep_[thread]
-  const std::size_t keep_share = keep_limit_ / static_cast<std::size_t>(nt);
-  if (keep_.size() != static_cast<std::size_t>(nt) || keep_share_ != keep_share) {
-    // Left uninitialised (new[] without a value): only the pages written become resident.
-    keep_.clear();
-    for (int u = 0; u < nt; ++u) keep_.emplace_back(keep_share > 0 ? new std::uint32_t[keep_share] : nullptr);
-    keep_share_ = keep_share;
+  chunk_kept_.assign(chunks, kNotKept);  // where each chunk's hits begin in keep_
+  if (keep_size_ != keep_limit_) {
+    // Left uninitialised (new[] without a value): only the pages written become resident. One buffer shared
+    // by the threads, each chunk placed where the last one ended, so that what is resident is the kept hits
+    // (per-thread buffers each grew to whatever share the dynamic schedule once gave their thread).
+    keep_.reset(keep_limit_ > 0 ? new std::uint32_t[keep_limit_] : nullptr);
+    keep_size_ = keep_limit_;
   }
+  std::atomic<std::size_t> keep_used{0};
 #pragma omp parallel num_threads(nt)
   {
   std::vector<std::uint32_t> buf(2 * capacity);
+  std::vector<std::uint32_t> chunk_hits;  // this chunk's rows' hits, until the chunk has its place in keep_
   const auto t = static_cast<std::size_t>(omp_get_thread_num());
-  std::uint32_t* const kept = keep_[t].get();
-  std::size_t kept_n = 0;
   std::uint32_t* const my_fill = passive ? fill_t.data() + t * n : nullptr;
   if (passive) std::fill(my_fill, my_fill + n, 0u);
 #pragma omp for schedule(dynamic, 1)
   for (std::size_t ch = 0; ch < chunks; ++ch) {
-    const std::size_t first = kept_n;
-    bool keeping = keep_share > 0;
+    chunk_hits.clear();
     for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       const std::size_t m = row_hits(i, buf.data());
@@ -280,15 +279,15 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
         out.split[i] = c_active;
       }
       out.offset[i + 1] = static_cast<std::uint32_t>(m);
-      if (keeping && kept_n + m <= keep_share) {
-        std::copy(buf.data(), buf.data() + m, kept + kept_n);
-        kept_n += m;
-      } else {
-        keeping = false;
-      }
+      if (keep_size_ > 0) chunk_hits.insert(chunk_hits.end(), buf.data(), buf.data() + m);
     }
-    if (keeping) chunk_kept_[ch] = std::uint64_t{t} << 40 | first;
-    else kept_n = first;  // (this chunk's rows are searched again)
+    if (keep_size_ == 0) continue;
+    if (chunk_hits.empty()) { chunk_kept_[ch] = 0; continue; }  // (no hits to copy: nothing to search again)
+    const std::size_t at = keep_used.fetch_add(chunk_hits.size(), std::memory_order_relaxed);
+    if (at + chunk_hits.size() <= keep_size_) {  // (else its rows are searched again)
+      std::copy(chunk_hits.begin(), chunk_hits.end(), keep_.get() + at);
+      chunk_kept_[ch] = at;
+    }
   }
   if (passive) {  // (after the loop's barrier: every thread's counts are in)
 #pragma omp for schedule(static)
@@ -311,7 +310,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
 #pragma omp for schedule(dynamic, 1)
   for (std::size_t ch = 0; ch < chunks; ++ch) {
     const std::uint64_t at = chunk_kept_[ch];
-    const std::uint32_t* src = at == kNotKept ? nullptr : keep_[at >> 40].get() + (at & ((std::uint64_t{1} << 40) - 1));
+    const std::uint32_t* src = at == kNotKept ? nullptr : keep_.get() + at;
     for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       // The row's hits in search order: the first pass's copy, or searched again.

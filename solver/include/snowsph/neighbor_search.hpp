@@ -167,11 +167,11 @@ class NeighborhoodSearch {
   mutable std::uint8_t flag_mark_ = 0;
   mutable std::vector<std::uint32_t> scratch_b_;  // find_neighbors(): passive points' list lengths, kept to avoid reallocation
   mutable std::vector<std::uint32_t> scratch_c_;  // find_neighbors(): the same counted by each thread
-  // find_neighbors(): each thread's kept hits, and where each chunk of rows was kept (kept across calls: no
+  // find_neighbors(): the kept hits, and where each chunk of rows was kept (kept across calls: no
   // page faults per build)
   std::size_t keep_limit_ = kKeepEntries;
-  mutable std::vector<std::unique_ptr<std::uint32_t[]>> keep_;
-  mutable std::size_t keep_share_ = 0;  // entries of each keep_ buffer
+  mutable std::unique_ptr<std::uint32_t[]> keep_;
+  mutable std::size_t keep_size_ = 0;  // entries of keep_
   mutable std::vector<std::uint64_t> chunk_kept_;
 };
 
