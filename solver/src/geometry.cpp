@@ -196,15 +196,16 @@ Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
   Box grid = cfg.domain;
   NeighborhoodSearch ns(2.0 * cfg.h(), grid, {false, false, false}, cfg.dim);
   ns.update(P.x);
+  // The walls passive: only the fluid is searched, and each wall's list is its fluid partners (searching the
+  // walls themselves had listed every wall-wall pair too: 8.4 10^6 entries, 34 MB, on the Kato flume).
   NeighborList nl;
-  std::vector<std::uint8_t> wanted(P.size(), 0);
-  std::fill(wanted.begin() + static_cast<std::ptrdiff_t>(nf), wanted.end(), 1);
-  ns.set_keep_limit(0);  // (a one-off search on one thread: not worth the buffer's 16 MiB)
-  ns.find_neighbors(P.x, nl, 1, &wanted);
+  std::vector<std::uint8_t> passive(P.size(), 0);
+  std::fill(passive.begin() + static_cast<std::ptrdiff_t>(nf), passive.end(), 1);
+  ns.set_keep_limit(0);  // (a one-off search on one thread: not worth the buffer)
+  ns.find_neighbors(P.x, nl, 1, nullptr, &passive);
   for (std::size_t i = nf; i < P.size(); ++i) {
     double s = -1e300;
-    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
-      if (nl.index[k] < nf) s = std::max(s, surface[nl.index[k]]);
+    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k) s = std::max(s, surface[nl.index[k]]);
     if (s > -1e299) P.rho[i] = hydrostatic_density(cfg, s - dot(up, P.x[i]));
   }
   return P;

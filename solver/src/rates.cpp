@@ -95,7 +95,7 @@ void Simulation::evaluate(bool viscosity_needed) {
   // without three gathers of them per entry.
   const bool all_records = records_.size() != n || records_build_ != list_builds_;
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
-  const bool velocity_rest = fused && cfg_.material.viscous();
+  const bool velocity_low_parts = fused && cfg_.material.viscous();
   // Each thread takes the fluid (and walls) whose state it advanced in the predictor or corrector.
 #pragma omp parallel num_threads(threads_)
   for_each_active([&](std::size_t i) {
@@ -119,7 +119,7 @@ void Simulation::evaluate(bool viscosity_needed) {
         f[11] = static_cast<float>(n_w.x); f[12] = static_cast<float>(n_w.y); f[13] = static_cast<float>(n_w.z);
         f[14] = wall_data ? static_cast<float>(P_.wall_depth[i]) : 0.0f;
       }
-      if (velocity_rest && P_.is_fluid(i)) {
+      if (velocity_low_parts && P_.is_fluid(i)) {
         // From the velocity rounded afresh, not read back from f[3..5]: that load, across the stores just made,
         // missed the store forwarding and cost more than the rest of the loop. The empty asm makes the rounded
         // values opaque to the optimiser: without it GCC 12's vectoriser turned double(float(v)) back into v

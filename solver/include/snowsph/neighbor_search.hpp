@@ -82,7 +82,7 @@ class NeighborhoodSearch {
                       const std::vector<std::uint8_t>* wanted = nullptr,
                       const std::vector<std::uint8_t>* passive = nullptr) const;
   // find_neighbors() searches each point once and keeps the hits for its second pass, which writes them in
-  // their place, in buffers of at most this many entries in all (4 B each); rows beyond it are searched
+  // their place, in one buffer of at most this many entries (4 B each); rows beyond it are searched
   // again in that pass (the result is the same either way). Default kKeepEntries.
   static constexpr std::size_t kKeepEntries = std::size_t{1} << 22;  // 16 MiB
   void set_keep_limit(std::size_t entries) { keep_limit_ = entries; }
