@@ -40,6 +40,19 @@ void expect_same(const std::vector<Vec3>& p, double r, const Box& box, std::arra
   EXPECT_EQ(total, nl.total());
 }
 
+// Every point's list, sorted, against brute force less the pairs of two passive points.
+void expect_brute_force_without_passive_pairs(const std::vector<Vec3>& p, double r, const NeighborhoodSearch& ns,
+                                              const std::vector<std::uint8_t>& passive, const NeighborList& nl) {
+  const auto ref = brute_force(p, r, ns);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    std::vector<std::uint32_t> want;
+    for (auto j : ref[i]) if (!(passive[i] && passive[j])) want.push_back(j);
+    std::vector<std::uint32_t> got(nl.index.begin() + nl.offset[i], nl.index.begin() + nl.offset[i + 1]);
+    std::sort(got.begin(), got.end());
+    ASSERT_EQ(got, want) << "point " << i;
+  }
+}
+
 using test::random_points;
 
 }  // namespace
@@ -189,13 +202,8 @@ TEST(NeighborSearch, PassivePairsSkipped) {
   ns.update(p);
   NeighborList nl;
   ns.find_neighbors(p, nl, 2, nullptr, &passive);
-  const auto ref = brute_force(p, 0.15, ns);
+  expect_brute_force_without_passive_pairs(p, 0.15, ns, passive, nl);
   for (std::size_t i = 0; i < p.size(); ++i) {
-    std::vector<std::uint32_t> want;
-    for (auto j : ref[i]) if (!(passive[i] && passive[j])) want.push_back(j);
-    std::vector<std::uint32_t> got(nl.index.begin() + nl.offset[i], nl.index.begin() + nl.offset[i + 1]);
-    std::sort(got.begin(), got.end());
-    ASSERT_EQ(got, want);
     // Active partners first, up to split (the implicit solve's products read only those).
     ASSERT_GE(nl.split[i], nl.offset[i]);
     ASSERT_LE(nl.split[i], nl.offset[i + 1]);
@@ -221,14 +229,7 @@ TEST(NeighborSearch, KeptHitsGiveTheListOfASecondSearch) {
   NeighborList twice;
   ns.find_neighbors(p, twice, 2, nullptr, &passive);
   ASSERT_GT(twice.total(), 3000u);
-  const auto ref = brute_force(p, 0.1, ns);
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    std::vector<std::uint32_t> want;
-    for (auto j : ref[i]) if (!(passive[i] && passive[j])) want.push_back(j);
-    std::vector<std::uint32_t> got(twice.index.begin() + twice.offset[i], twice.index.begin() + twice.offset[i + 1]);
-    std::sort(got.begin(), got.end());
-    ASSERT_EQ(got, want) << "point " << i;
-  }
+  expect_brute_force_without_passive_pairs(p, 0.1, ns, passive, twice);
   // A third of the entries (some chunks kept, the rest searched again), all of them, and the default budget;
   // then the default again (the kept buffers reused).
   for (const std::size_t limit : {twice.total() / 3, twice.total(), NeighborhoodSearch::kKeepEntries,
