@@ -265,6 +265,8 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
 #pragma omp for schedule(dynamic, 1)
   for (std::size_t ch = 0; ch < chunks; ++ch) {
     chunk_hits.clear();
+    // (once the budget is spent, the later chunks are not collected only to be dropped)
+    const bool keeping = keep_size_ > 0 && keep_used.load(std::memory_order_relaxed) < keep_size_;
     for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       const std::size_t m = row_hits(i, buf.data());
@@ -279,9 +281,9 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
         out.split[i] = c_active;
       }
       out.offset[i + 1] = static_cast<std::uint32_t>(m);
-      if (keep_size_ > 0) chunk_hits.insert(chunk_hits.end(), buf.data(), buf.data() + m);
+      if (keeping) chunk_hits.insert(chunk_hits.end(), buf.data(), buf.data() + m);
     }
-    if (keep_size_ == 0) continue;
+    if (!keeping) continue;
     if (chunk_hits.empty()) { chunk_kept_[ch] = 0; continue; }  // (no hits to copy: nothing to search again)
     const std::size_t at = keep_used.fetch_add(chunk_hits.size(), std::memory_order_relaxed);
     if (at + chunk_hits.size() <= keep_size_) {  // (else its rows are searched again)
