@@ -295,9 +295,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // (r^2 + eta^2), mu_j = mu_i for a wall partner (its w is negative and carries the no-slip factor), and the
   // diagonal m_i + sum_j |c_ij|; the right-hand side b = M v. A wall entry's coefficient is never used off
   // the diagonal (x_j = 0 there in product_row()).
-  // The same walk of the list takes the starting residual r = b - A v, and A g for the guess g, while the
-  // row's coefficients are in the cache: the list is streamed once instead of three times (the coefficients
-  // and indices, 8 bytes an entry, are most of a product's traffic).
+  // One walk of each row (detail::padded_assembly_row) computes its coefficients, the diagonal, the starting
+  // residual r = b - A v and A g for the guess g: mu_j comes with x_j, from the 4th slot of its padded copy,
+  // instead of being gathered in a loop of its own (docs/performance.md, session 16).
   double scale2 = 0;
   const float* W = weights->data();
   const double* mus = mu.data();
@@ -317,33 +317,25 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   }
 #pragma omp for schedule(static)
   for (std::size_t f = 0; f < nf; ++f) {
-    x_padded_[fluid[f]].v = v[fluid[f]];
+    x_padded_[fluid[f]] = Vec3Padded{v[fluid[f]], mus[fluid[f]]};  // mu_j rides with x_j (below)
     if (guess) g_padded_[fluid[f]].v = (*guess)[fluid[f]];
   }
 #pragma omp for schedule(dynamic, 256) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
-    const double mui = mus[i];
-    double d = 0;
-#pragma omp simd reduction(+ : d)
-    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-      const double w = W[k];
-      const double mu_j = w > 0 ? mus[idx[k]] : mui;
-      const float c = static_cast<float>(dt * (mui + mu_j) * std::abs(w));
-      coef[k] = c;
-      d += c;  // the rounded coefficient: the row sums to m_i as the product applies it
-    }
+    // The row's coefficients, their sum (the rounded coefficients: the row sums to m_i as the product
+    // applies them) and the off-diagonal sums of A v (and A g), in one walk of the row.
+    Vec3 av, ag;
+    const std::uint32_t k0 = nl.offset[i], ka = nl.active_end(i), k1 = nl.offset[i + 1];
+    const double d = guess ? detail::padded_assembly_row<true>(W, idx, k0, ka, k1, dt, mus[i], x_padded_.data(),
+                                                               g_padded_.data(), coef, av, ag)
+                           : detail::padded_assembly_row<false>(W, idx, k0, ka, k1, dt, mus[i], x_padded_.data(),
+                                                                nullptr, coef, av, ag);
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
     scale2 += dot(b_[i], b_[i]);
-    if (guess) {
-      Vec3 av, ag;  // the two off-diagonal sums of A v and A g in one walk of the row
-      detail::padded_row_sum2(coef, idx, nl.offset[i], nl.active_end(i), x_padded_.data(), g_padded_.data(), av, ag);
-      r_[i] = b_[i] - (diag_[i] * x_padded_[i].v - av);
-      q_[i] = diag_[i] * g_padded_[i].v - ag;
-    } else {
-      r_[i] = b_[i] - product_row(nl, x_padded_, i);
-    }
+    r_[i] = b_[i] - (diag_[i] * x_padded_[i].v - av);
+    if (guess) q_[i] = diag_[i] * g_padded_[i].v - ag;
   }
   }
   ViscousSolveStats st;

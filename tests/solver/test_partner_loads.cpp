@@ -1,8 +1,9 @@
 // The partner loaders of snowsph/partner_loads.hpp against the direct loops they replace: every row length
-// around the vector widths (0 to 39 entries for the records, 0 to 19 for the sums), partners in any order
-// and repeated, records at any index.
+// around the vector widths (0 to 39 entries for the records, 0 to 19 for the sums and the solve's assembly),
+// partners in any order and repeated, records at any index.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -42,8 +43,6 @@ TEST(PartnerLoads, PaddedRowSumIsTheDirectSumForAnyRowLength) {
   std::uniform_int_distribution<std::uint32_t> pick(0, kParticles - 1);
   std::vector<Vec3Padded> x(kParticles);
   for (auto& p : x) p.v = Vec3{val(gen), val(gen), val(gen)};
-  std::vector<Vec3Padded> y(kParticles);
-  for (auto& p : y) p.v = Vec3{val(gen), val(gen), val(gen)};
   for (std::uint32_t n = 0; n < 20; ++n) {
     // A row inside a longer list: entries [3, 3 + n).
     std::vector<std::uint32_t> idx(n + 6);
@@ -59,15 +58,60 @@ TEST(PartnerLoads, PaddedRowSumIsTheDirectSumForAnyRowLength) {
     const Vec3 s = detail::padded_row_sum(c.data(), idx.data(), 3, 3 + n, x.data());
     // The four partial sums reorder the additions: equal to rounding.
     for (int a = 0; a < 3; ++a) EXPECT_NEAR(s[a], direct[a], 1e-15 * (1 + scale)) << "n " << n << " axis " << a;
-    // Two vectors in one walk: each sum exactly as padded_row_sum() adds it up.
-    Vec3 sx, sy;
-    detail::padded_row_sum2(c.data(), idx.data(), 3, 3 + n, x.data(), y.data(), sx, sy);
-    const Vec3 ty = detail::padded_row_sum(c.data(), idx.data(), 3, 3 + n, y.data());
-    for (int a = 0; a < 3; ++a) {
-      EXPECT_EQ(sx[a], s[a]) << "n " << n << " axis " << a;
-      EXPECT_EQ(sy[a], ty[a]) << "n " << n << " axis " << a;
-    }
   }
+}
+
+// The implicit solve's row assembly: each coefficient is the formula's, rounded to float, with mu_j from the
+// partner's 4th slot for a positive weight and mu_i otherwise; the sum is of the rounded coefficients; the
+// vector sums are padded_row_sum()'s with those coefficients, to the last bit, for every split of the row into
+// active and passive entries.
+TEST(PartnerLoads, AssemblyRowGivesTheCoefficientsAndTheirSums) {
+  constexpr std::size_t kParticles = 41;
+  std::mt19937 gen(13);
+  std::uniform_real_distribution<double> val(-1.0, 1.0);
+  std::uniform_real_distribution<double> visc(0.5, 50.0);
+  std::uniform_int_distribution<std::uint32_t> pick(0, kParticles - 1);
+  std::vector<Vec3Padded> x(kParticles), y(kParticles);
+  for (auto& p : x) p = Vec3Padded{Vec3{val(gen), val(gen), val(gen)}, visc(gen)};  // pad: mu_j
+  for (auto& p : y) p.v = Vec3{val(gen), val(gen), val(gen)};
+  const double dt = 1e-4, mu_i = 7.25;
+  for (std::uint32_t n = 0; n < 20; ++n)
+    for (std::uint32_t active = 0; active <= n; active += (n > 8 ? 3 : 1)) {
+      // Entries [3, 3 + n) of a longer list, the first `active` of them active; weights of both signs and 0.
+      std::vector<std::uint32_t> idx(n + 6);
+      std::vector<float> w(n + 6);
+      for (auto& j : idx) j = pick(gen);
+      for (std::size_t k = 0; k < w.size(); ++k) w[k] = k % 7 == 5 ? 0.0f : static_cast<float>(val(gen));
+      const std::uint32_t k0 = 3, ka = 3 + active, k1 = 3 + n;
+      std::vector<float> c(n + 6, -1.0f), c2(n + 6, -1.0f);
+      Vec3 sx, sy, sx1, unused;
+      const double d = detail::padded_assembly_row<true>(w.data(), idx.data(), k0, ka, k1, dt, mu_i, x.data(),
+                                                         y.data(), c.data(), sx, sy);
+      const double d1 = detail::padded_assembly_row<false>(w.data(), idx.data(), k0, ka, k1, dt, mu_i, x.data(),
+                                                           nullptr, c2.data(), sx1, unused);
+      double sum = 0, scale = 0;
+      for (std::uint32_t k = 0; k < w.size(); ++k) {
+        if (k < k0 || k >= k1) {  // (outside the row: not written)
+          EXPECT_EQ(c[k], -1.0f);
+          continue;
+        }
+        const double mu_j = k < ka && w[k] > 0 ? x[idx[k]].pad : mu_i;
+        const float expect = static_cast<float>(dt * (mu_i + mu_j) * std::abs(double{w[k]}));
+        ASSERT_EQ(c[k], expect) << "n " << n << " active " << active << " k " << k;
+        ASSERT_EQ(c2[k], expect);
+        sum += c[k];
+        scale += std::abs(c[k]);
+      }
+      EXPECT_NEAR(d, sum, 1e-15 * scale) << "n " << n << " active " << active;
+      EXPECT_EQ(d1, d);
+      const Vec3 tx = detail::padded_row_sum(c.data(), idx.data(), k0, ka, x.data());
+      const Vec3 ty = detail::padded_row_sum(c.data(), idx.data(), k0, ka, y.data());
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(sx[a], tx[a]) << "n " << n << " active " << active << " axis " << a;
+        EXPECT_EQ(sy[a], ty[a]) << "n " << n << " active " << active << " axis " << a;
+        EXPECT_EQ(sx1[a], tx[a]);
+      }
+    }
 }
 
 }  // namespace

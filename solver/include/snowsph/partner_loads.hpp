@@ -16,6 +16,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -122,41 +123,112 @@ inline Vec3 padded_row_sum(const float* c, const std::uint32_t* idx, std::uint32
 #endif
 }
 
-// The same sums for two vectors at once, {sum c[k] x[idx[k]].v, sum c[k] y[idx[k]].v}: one walk of the
-// coefficients and indices for both (the solve's assembly takes A v and A g together). Each sum is added up
-// in the order padded_row_sum() uses, so the results are the same to the last bit.
-inline void padded_row_sum2(const float* c, const std::uint32_t* idx, std::uint32_t k0, std::uint32_t k1,
-                            const Vec3Padded* x, const Vec3Padded* y, Vec3& sx, Vec3& sy) {
+// The implicit solve's assembly of one row, in one walk of it (implicit_viscosity.cpp): for every entry k of
+// [k0, k1), c[k] = float(dt (mu_i + mu_j) |w[k]|), with mu_j = mu_i where w[k] <= 0 (a wall partner: its weight
+// is negative; a pair beyond the kernel: w = 0, c = 0); returns the row's sum of the c[k] (each as rounded to
+// float), and puts the off-diagonal sums over the active partners [k0, ka) of c[k] x_j (and c[k] y_j when
+// WithY) in sx (sy). mu_j is read from x_j's 4th slot (x[j].pad), loaded with x_j: gathered from an array of
+// its own, in a loop of its own, it cost more than the sums (docs/performance.md, session 16). Four entries
+// at a time: their four 32-byte loads are transposed into x, y, z and mu of the four, so the coefficients
+// and the sums are 4-lane operations (one entry per instruction was no faster than the two loops it
+// replaced). Lane l sums the entries k0 + l, k0 + 4 + l, ..., the remainder goes to lane 0, and the lanes
+// are added as (0 + 1) + (2 + 3): padded_row_sum()'s order, so sx and sy are its sums with these c to the
+// last bit.
+template <bool WithY>
+[[gnu::always_inline]] inline double padded_assembly_row(const float* w, const std::uint32_t* idx, std::uint32_t k0,
+                                                         std::uint32_t ka, std::uint32_t k1, double dt, double mu_i,
+                                                         const Vec3Padded* x, const Vec3Padded* y, float* c,
+                                                         Vec3& sx, Vec3& sy) {
+  // One entry's coefficient (the remainders).
+  const auto coefficient = [&](std::uint32_t k, double mu_j) {
+    const double wk = w[k];
+    return c[k] = static_cast<float>(dt * (mu_i + (wk > 0 ? mu_j : mu_i)) * std::abs(wk));
+  };
+  std::uint32_t k = k0;
 #if defined(__AVX2__) && defined(__FMA__)
   const double* X = &x->v.x;
-  const double* Y = &y->v.x;
-  const auto coef = [](const float* ck) { return _mm256_cvtps_pd(_mm_broadcast_ss(ck)); };
-  __m256d s0 = _mm256_setzero_pd(), s1 = s0, s2 = s0, s3 = s0, t0 = s0, t1 = s0, t2 = s0, t3 = s0;
-  std::uint32_t k = k0;
-  for (; k + 4 <= k1; k += 4) {
+  const double* Y = WithY ? &y->v.x : nullptr;
+  const __m256d vdt = _mm256_set1_pd(dt), vmu_i = _mm256_set1_pd(mu_i), zero = _mm256_setzero_pd();
+  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFF));
+  // Entries k .. k+3: their coefficients, stored rounded and returned as rounded.
+  const auto coefficients = [&](std::uint32_t k, __m256d mu_j) {
+    const __m256d wk = _mm256_cvtps_pd(_mm_loadu_ps(w + k));
+    const __m256d mu = _mm256_blendv_pd(vmu_i, mu_j, _mm256_cmp_pd(wk, zero, _CMP_GT_OQ));
+    const __m128 cf = _mm256_cvtpd_ps(_mm256_mul_pd(_mm256_mul_pd(vdt, _mm256_add_pd(vmu_i, mu)),
+                                                    _mm256_and_pd(wk, abs_mask)));
+    _mm_storeu_ps(c + k, cf);
+    return _mm256_cvtps_pd(cf);
+  };
+  // Rows a0..a3 of a 4 x 4 block of doubles into its columns.
+  const auto transpose = [](__m256d a0, __m256d a1, __m256d a2, __m256d a3, __m256d& c0, __m256d& c1,
+                            __m256d& c2, __m256d& c3) {
+    const __m256d t0 = _mm256_unpacklo_pd(a0, a1), t1 = _mm256_unpackhi_pd(a0, a1);
+    const __m256d t2 = _mm256_unpacklo_pd(a2, a3), t3 = _mm256_unpackhi_pd(a2, a3);
+    c0 = _mm256_permute2f128_pd(t0, t2, 0x20);
+    c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
+    c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
+    c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
+  };
+  __m256d ax = zero, ay = zero, az = zero, bx = zero, by = zero, bz = zero, d4 = zero;
+  for (; k + 4 <= ka; k += 4) {
     const std::size_t j0 = 4 * std::size_t{idx[k]}, j1 = 4 * std::size_t{idx[k + 1]};
     const std::size_t j2 = 4 * std::size_t{idx[k + 2]}, j3 = 4 * std::size_t{idx[k + 3]};
-    const __m256d c0 = coef(c + k), c1 = coef(c + k + 1), c2 = coef(c + k + 2), c3 = coef(c + k + 3);
-    s0 = _mm256_fmadd_pd(c0, _mm256_load_pd(X + j0), s0); t0 = _mm256_fmadd_pd(c0, _mm256_load_pd(Y + j0), t0);
-    s1 = _mm256_fmadd_pd(c1, _mm256_load_pd(X + j1), s1); t1 = _mm256_fmadd_pd(c1, _mm256_load_pd(Y + j1), t1);
-    s2 = _mm256_fmadd_pd(c2, _mm256_load_pd(X + j2), s2); t2 = _mm256_fmadd_pd(c2, _mm256_load_pd(Y + j2), t2);
-    s3 = _mm256_fmadd_pd(c3, _mm256_load_pd(X + j3), s3); t3 = _mm256_fmadd_pd(c3, _mm256_load_pd(Y + j3), t3);
+    __m256d xx, xy, xz, mu;
+    transpose(_mm256_load_pd(X + j0), _mm256_load_pd(X + j1), _mm256_load_pd(X + j2), _mm256_load_pd(X + j3),
+              xx, xy, xz, mu);
+    const __m256d ck = coefficients(k, mu);
+    d4 = _mm256_add_pd(d4, ck);
+    ax = _mm256_fmadd_pd(ck, xx, ax);
+    ay = _mm256_fmadd_pd(ck, xy, ay);
+    az = _mm256_fmadd_pd(ck, xz, az);
+    if constexpr (WithY) {
+      __m256d yx, yy, yz, unused;
+      transpose(_mm256_load_pd(Y + j0), _mm256_load_pd(Y + j1), _mm256_load_pd(Y + j2), _mm256_load_pd(Y + j3),
+                yx, yy, yz, unused);
+      bx = _mm256_fmadd_pd(ck, yx, bx);
+      by = _mm256_fmadd_pd(ck, yy, by);
+      bz = _mm256_fmadd_pd(ck, yz, bz);
+    }
   }
-  for (; k < k1; ++k) {
-    const std::size_t j = 4 * std::size_t{idx[k]};
-    const __m256d ck = coef(c + k);
-    s0 = _mm256_fmadd_pd(ck, _mm256_load_pd(X + j), s0);
-    t0 = _mm256_fmadd_pd(ck, _mm256_load_pd(Y + j), t0);
-  }
-  alignas(32) double s[4], t[4];
-  _mm256_store_pd(s, _mm256_add_pd(_mm256_add_pd(s0, s1), _mm256_add_pd(s2, s3)));
-  _mm256_store_pd(t, _mm256_add_pd(_mm256_add_pd(t0, t1), _mm256_add_pd(t2, t3)));
-  sx = Vec3{s[0], s[1], s[2]};
-  sy = Vec3{t[0], t[1], t[2]};
+  alignas(32) double lx[4], ly[4], lz[4], mx[4], my[4], mz[4], ld[4];
+  _mm256_store_pd(lx, ax); _mm256_store_pd(ly, ay); _mm256_store_pd(lz, az); _mm256_store_pd(ld, d4);
+  _mm256_store_pd(mx, bx); _mm256_store_pd(my, by); _mm256_store_pd(mz, bz);
 #else
-  sx = padded_row_sum(c, idx, k0, k1, x);
-  sy = padded_row_sum(c, idx, k0, k1, y);
+  double lx[4] = {0, 0, 0, 0}, ly[4] = {0, 0, 0, 0}, lz[4] = {0, 0, 0, 0}, ld[4] = {0, 0, 0, 0};
+  double mx[4] = {0, 0, 0, 0}, my[4] = {0, 0, 0, 0}, mz[4] = {0, 0, 0, 0};
+  for (; k + 4 <= ka; k += 4)
+    for (std::uint32_t u = 0; u < 4; ++u) {
+      const Vec3Padded& xj = x[idx[k + u]];
+      const double ck = coefficient(k + u, xj.pad);
+      ld[u] += ck;
+      lx[u] = std::fma(ck, xj.v.x, lx[u]); ly[u] = std::fma(ck, xj.v.y, ly[u]); lz[u] = std::fma(ck, xj.v.z, lz[u]);
+      if constexpr (WithY) {
+        const Vec3& yj = y[idx[k + u]].v;
+        mx[u] = std::fma(ck, yj.x, mx[u]); my[u] = std::fma(ck, yj.y, my[u]); mz[u] = std::fma(ck, yj.z, mz[u]);
+      }
+    }
 #endif
+  for (; k < ka; ++k) {  // the remainder, into lane 0
+    const Vec3Padded& xj = x[idx[k]];
+    const double ck = coefficient(k, xj.pad);
+    ld[0] += ck;
+    lx[0] = std::fma(ck, xj.v.x, lx[0]); ly[0] = std::fma(ck, xj.v.y, ly[0]); lz[0] = std::fma(ck, xj.v.z, lz[0]);
+    if constexpr (WithY) {
+      const Vec3& yj = y[idx[k]].v;
+      mx[0] = std::fma(ck, yj.x, mx[0]); my[0] = std::fma(ck, yj.y, my[0]); mz[0] = std::fma(ck, yj.z, mz[0]);
+    }
+  }
+  // The passive (wall) entries: mu_j = mu_i, on the diagonal only.
+  double walls[2] = {0, 0};
+  for (; k + 2 <= k1; k += 2) {
+    walls[0] += coefficient(k, mu_i);
+    walls[1] += coefficient(k + 1, mu_i);
+  }
+  if (k < k1) walls[0] += coefficient(k, mu_i);
+  const auto lanes = [](const double* l) { return (l[0] + l[1]) + (l[2] + l[3]); };
+  sx = Vec3{lanes(lx), lanes(ly), lanes(lz)};
+  if constexpr (WithY) sy = Vec3{lanes(mx), lanes(my), lanes(mz)};
+  return lanes(ld) + (walls[0] + walls[1]);
 }
 
 }  // namespace snowsph::detail

@@ -27,8 +27,9 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 inline bool isfinite(const Vec3& a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
-// A 3-vector on 32 bytes of its own (the 4th double stays 0), so that one 256-bit load reads it whole: the
-// implicit solve's vectors that its product reads through the neighbour list.
+// A 3-vector on 32 bytes of its own, so that one 256-bit load reads it whole: the implicit solve's vectors
+// that its product reads through the neighbour list. The 4th double is 0, or a scalar loaded with the vector
+// (the solve's assembly keeps mu_j there: partner_loads.hpp).
 struct alignas(32) Vec3Padded {
   Vec3 v;
   double pad = 0;
