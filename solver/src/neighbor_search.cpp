@@ -165,13 +165,24 @@ void NeighborhoodSearch::mark_reachable(const std::vector<Vec3>& points, const s
   const std::uint8_t flag = ++flag_mark_;
   // Flag the 3^dim block of cells around every source point: exactly the cells whose points a source can reach.
   // Threads flagging the same cell store the same value (relaxed atomic stores: plain byte stores here).
+  // The sources come in cell order, mostly (the fluid is renumbered along the cells), so most of them share
+  // the cell of the one before: a thread flags a cell's block once for a run of them.
   const int nt = std::max(1, threads);
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 2048)  // (the sources may all lie in one block)
-  for (std::size_t i = 0; i < n; ++i)
-    if (source[i])
-      for_each_cell_around(cell_of(points[i]), [&](std::size_t cell) {
-        std::atomic_ref<std::uint8_t>(cell_flag_[cell]).store(flag, std::memory_order_relaxed);
+#pragma omp parallel num_threads(nt)
+  {
+    std::size_t last = ~std::size_t{0};  // the cell this thread flagged around last (this call)
+#pragma omp for schedule(dynamic, 2048)  // (the sources may all lie in one block)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!source[i]) continue;
+      const auto c = cell_of(points[i]);
+      const std::size_t cell = linear(c[0], c[1], c[2]);
+      if (cell == last) continue;
+      last = cell;
+      for_each_cell_around(c, [&](std::size_t around) {
+        std::atomic_ref<std::uint8_t>(cell_flag_[around]).store(flag, std::memory_order_relaxed);
       });
+    }
+  }
   mark.resize(n);
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -226,6 +237,25 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     }
     return kept;
   };
+  // With passive points: a row's hits reordered in place, active partners first (each kind in search order),
+  // and each passive partner counted in `counts` (when given); returns the active partners' number. Done once
+  // per row, in the first pass, so that the second copies the row as it is. buf holds 2 capacity entries
+  // (row_hits()): the passive partners wait in its second half.
+  auto partition = [&](std::uint32_t* buf, std::size_t m, std::uint32_t* counts) {
+    std::uint32_t* parked = buf + capacity;
+    std::uint32_t n_active = 0, n_passive = 0;
+    for (std::size_t k = 0; k < m; ++k) {  // (branch-free: j goes to both places, one advances)
+      const std::uint32_t j = buf[k];
+      const std::uint32_t is_passive = (*passive)[j] != 0;
+      if (counts) counts[j] += is_passive;
+      buf[n_active] = j;  // (n_active <= k: nothing unread is overwritten)
+      parked[n_passive] = j;
+      n_active += 1 - is_passive;
+      n_passive += is_passive;
+    }
+    std::copy(parked, parked + n_passive, buf + n_active);
+    return n_active;
+  };
   // Two passes over the searched points, counting and then writing each list in its place, so the list is
   // built in `out` (no second copy of a large list: the list is most of a simulation's memory). The first
   // pass also keeps the hits of whole chunks of rows while keep_limit_ lasts, and the second copies those
@@ -270,16 +300,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       const std::size_t m = row_hits(i, buf.data());
-      std::uint32_t c_active = static_cast<std::uint32_t>(m);
-      if (passive) {
-        for (std::size_t k = 0; k < m; ++k) {
-          const std::uint32_t j = buf[k];
-          const std::uint32_t is_passive = (*passive)[j] != 0;
-          my_fill[j] += is_passive;
-          c_active -= is_passive;
-        }
-        out.split[i] = c_active;
-      }
+      if (passive) out.split[i] = partition(buf.data(), m, my_fill);
       out.offset[i + 1] = static_cast<std::uint32_t>(m);
       if (keeping) chunk_hits.insert(chunk_hits.end(), buf.data(), buf.data() + m);
     }
@@ -315,19 +336,18 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     const std::uint32_t* src = at == kNotKept ? nullptr : keep_.get() + at;
     for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
-      // The row's hits in search order: the first pass's copy, or searched again.
+      // The row's hits as the first pass left them (active partners first): its copy, or searched again.
       const std::uint32_t m = out.offset[i + 1] - out.offset[i];
       const std::uint32_t* hits = src;
-      if (src) src += m;
-      else { row_hits(i, buf.data()); hits = buf.data(); }
-      std::uint32_t* dst = out.index.data() + out.offset[i];
-      if (!passive) {
-        std::copy(hits, hits + m, dst);
-        continue;
+      if (src) {
+        src += m;
+      } else {
+        row_hits(i, buf.data());
+        if (passive) partition(buf.data(), m, nullptr);
+        hits = buf.data();
       }
-      std::uint32_t* dst_passive = dst + out.split[i];
-      for (std::uint32_t k = 0; k < m; ++k) *((*passive)[hits[k]] ? dst_passive : dst)++ = hits[k];
-      out.split[i] += out.offset[i];
+      std::copy(hits, hits + m, out.index.data() + out.offset[i]);
+      if (passive) out.split[i] += out.offset[i];
     }
   }
   }
@@ -335,7 +355,8 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   for (std::size_t i = 0; i < n; ++i)
     if (!searched(i)) out.split[i] = out.offset[i + 1];  // (a passive point's list, filled below: all active)
   // Append each searched point to the lists of its passive neighbours in point order, so every list's order
-  // is fixed whatever the thread count.
+  // is fixed whatever the thread count. (Serial: two threads that each walked every row and wrote their
+  // half of the walls took twice as long; docs/performance.md, session 16.)
   const auto& pas = *passive;
   for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
   for (std::size_t i = 0; i < n; ++i) {
