@@ -20,9 +20,6 @@
 #include <limits>
 #include <type_traits>
 
-#if defined(__AVX__)
-#include <immintrin.h>
-#endif
 #include <omp.h>
 
 #include "snowsph/implicit_viscosity.hpp"
@@ -41,45 +38,6 @@ inline float axis_delta(float a, float b, float L) {
   return d;
 }
 
-// The sum of 16 floats (a: 64-byte aligned), added up by halves: lane l + lane l + 8, then + 4, + 2, + 1.
-inline float lane_sum(const float* a) {
-#if defined(__AVX__)
-  const __m256 s8 = _mm256_add_ps(_mm256_load_ps(a + 8), _mm256_load_ps(a));
-  const __m128 s4 = _mm_add_ps(_mm256_extractf128_ps(s8, 1), _mm256_castps256_ps128(s8));
-  const __m128 s2 = _mm_add_ps(_mm_movehl_ps(s4, s4), s4);
-  return _mm_cvtss_f32(_mm_add_ss(_mm_movehdup_ps(s2), s2));
-#else
-  float b[16];
-  for (int l = 0; l < 16; ++l) b[l] = a[l];
-  for (int w = 8; w > 0; w /= 2)
-    for (int l = 0; l < w; ++l) b[l] = b[l + w] + b[l];
-  return b[0];
-#endif
-}
-
-// out[c] = the sum over q < n of f[c * stride + q], c < NF (n and stride multiples of 16, f 64-byte aligned):
-// lane l of 16 sums the entries q = l, l + 16, ... in order, and the lanes are added up by lane_sum(). The pair
-// loops leave their terms in such columns instead of summing them in a reduction clause: for that clause
-// GCC 12 adds the 16 lanes of each sum one by one, 15 scalar additions per sum and row, which took about a
-// tenth of the pass (docs/performance.md, session 16).
-template <int NF>
-inline void column_sums(const float* f, std::size_t stride, std::uint32_t n, float* out) {
-  alignas(64) float lanes[NF][16];
-#if defined(__AVX512F__)
-  __m512 a[NF];
-  for (int c = 0; c < NF; ++c) a[c] = _mm512_setzero_ps();
-  for (std::uint32_t q = 0; q < n; q += 16)
-    for (int c = 0; c < NF; ++c) a[c] = _mm512_add_ps(a[c], _mm512_load_ps(f + c * stride + q));
-  for (int c = 0; c < NF; ++c) _mm512_store_ps(lanes[c], a[c]);
-#else
-  for (int c = 0; c < NF; ++c) {
-    for (int l = 0; l < 16; ++l) lanes[c][l] = 0.0f;
-    for (std::uint32_t q = 0; q < n; ++q) lanes[c][q % 16] += f[c * stride + q];
-  }
-#endif
-  for (int c = 0; c < NF; ++c) out[c] = lane_sum(lanes[c]);
-}
-
 }  // namespace
 
 template <bool Periodic>
@@ -96,8 +54,8 @@ void Simulation::evaluate_fused(bool viscous) {
       for (const std::uint32_t i : active_) longest = std::max<std::size_t>(longest, off[i + 1] - off[i]);
     scratch_stride_ = detail::scratch_stride(longest);
     row_scratch_.resize(static_cast<std::size_t>(threads_));
-    // 16 fields of stride floats (stride Records), the row's pair weights, and its pairs' 14 terms
-    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + 15 * scratch_stride_ / detail::kRecord);
+    // 16 fields of stride floats (stride Records), and the row's pair weights
+    for (auto& buf : row_scratch_) buf.resize(scratch_stride_ + scratch_stride_ / detail::kRecord);
     scratch_build_ = list_builds_;
   }
   const std::size_t st = scratch_stride_;
@@ -184,17 +142,15 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict sm = S + 6 * st;
     if (wall[i]) {
       // A boundary particle: continuity only (eq 24); its partners are all fluid.
-      float* __restrict term = S + 17 * st;
-#pragma omp simd
+      float drho = 0;
+#pragma omp simd reduction(+ : drho)
       for (std::uint32_t q = 0; q < n_pad; ++q) {
         const float dx = axis_delta<Periodic>(xi, sx[q], Lx), dy = axis_delta<Periodic>(yi, sy[q], Ly),
                     dz = axis_delta<Periodic>(zi, sz[q], Lz);
         const float r2 = dx * dx + dy * dy + dz * dz, r = std::sqrt(r2), R = r * inv_h;
         const float F = kernel_F(R, r);
-        term[q] = sm[q] * F * ((vxi - svx[q]) * dx + (vyi - svy[q]) * dy + (vzi - svz[q]) * dz);
+        drho += sm[q] * F * ((vxi - svx[q]) * dx + (vyi - svy[q]) * dy + (vzi - svz[q]) * dz);
       }
-      float drho;
-      column_sums<1>(term, st, n_pad, &drho);
       drho_[i] = drho;
       acc_pairs_[i] = {0.0f, 0.0f, 0.0f};
       continue;
@@ -209,7 +165,6 @@ void Simulation::evaluate_fused(bool viscous) {
     const float* __restrict sdepth = S + 14 * st;
     const float* __restrict svol = S + 15 * st;  // m_j / rho_eff_j (rates.cpp)
     float* __restrict sw = S + 16 * st;
-    float* __restrict T = S + 17 * st;  // the pairs' terms, column c at T + c * st (column_sums())
     const float rhoi = ri[8], drhoi = ri[9], pr2i = ri[10];
     const float lxi = ri[11], lyi = ri[12], lzi = ri[13];  // a fluid record's v - float(v) (rates.cpp)
     // Pair q's share of continuity, density diffusion and momentum (eq 24, 25, 31-34), and the pair data the
@@ -249,15 +204,15 @@ void Simulation::evaluate_fused(bool viscous) {
     // The rest of the row, compiled twice: with one division shared (same) and without. Inlined by force: when
     // GCC left it a function of its own, the pair loops ran 3.5 times slower (docs/performance.md, session 15).
     const auto finish_row = [&](auto same) __attribute__((always_inline)) {
-      // The sums: drho, diffusion, ax, ay, az, and with viscosity minus the velocity gradient's nine.
-      float sum[14];
-      // Two loops rather than one with a test: the gradient's nine columns are not free.
+      float drho = 0, diffusion = 0, ax = 0, ay = 0, az = 0;
+      float gxx = 0, gxy = 0, gxz = 0, gyx = 0, gyy = 0, gyz = 0, gzx = 0, gzy = 0, gzz = 0;
+      // Two loops rather than one with a test: each has its own reductions (the gradient's nine are not free).
       if (viscous) {
         const float vol_i = ri[15];  // m_i / rho_eff_i as the partners' rows see it
-#pragma omp simd
+#pragma omp simd reduction(+ : drho, diffusion, ax, ay, az, gxx, gxy, gxz, gyx, gyy, gyz, gzx, gzy, gzz)
         for (std::uint32_t q = 0; q < n_pad; ++q) {
           const PairTerms t = pair_terms(q, same);
-          T[q] = t.drho; T[st + q] = t.diffusion; T[2 * st + q] = t.ax; T[3 * st + q] = t.ay; T[4 * st + q] = t.az;
+          drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
           // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
           const float d_i = snx[q] * t.dx + sny[q] * t.dy + snz[q] * t.dz - sdepth[q];
           const float ratio = sdepth[q] / std::max(d_i, 1e-30f);
@@ -273,27 +228,24 @@ void Simulation::evaluate_fused(bool viscous) {
           const float ux = t.fj > 0 ? fx : wx, uy = t.fj > 0 ? fy : wy, uz = t.fj > 0 ? fz : wz;
           const float vol = svol[q];
           sw[q] = morris_pair_weight(vol_i, vol, t.F, t.r2, t.inv_e, t.fj > 0, wall_scale);
-          T[5 * st + q] = vol * ux * t.gx; T[6 * st + q] = vol * ux * t.gy; T[7 * st + q] = vol * ux * t.gz;
-          T[8 * st + q] = vol * uy * t.gx; T[9 * st + q] = vol * uy * t.gy; T[10 * st + q] = vol * uy * t.gz;
-          T[11 * st + q] = vol * uz * t.gx; T[12 * st + q] = vol * uz * t.gy; T[13 * st + q] = vol * uz * t.gz;
+          gxx -= vol * ux * t.gx; gxy -= vol * ux * t.gy; gxz -= vol * ux * t.gz;
+          gyx -= vol * uy * t.gx; gyy -= vol * uy * t.gy; gyz -= vol * uy * t.gz;
+          gzx -= vol * uz * t.gx; gzy -= vol * uz * t.gy; gzz -= vol * uz * t.gz;
         }
-        column_sums<14>(T, st, n_pad, sum);
         // The weights for the solve (float there too); a plain copy after the loop keeps the loop's stores in
         // the scratch line it already holds.
         std::copy(sw, sw + n_row, pair_w + k0);
       } else {
-#pragma omp simd
+#pragma omp simd reduction(+ : drho, diffusion, ax, ay, az)
         for (std::uint32_t q = 0; q < n_pad; ++q) {
           const PairTerms t = pair_terms(q, same);
-          T[q] = t.drho; T[st + q] = t.diffusion; T[2 * st + q] = t.ax; T[3 * st + q] = t.ay; T[4 * st + q] = t.az;
+          drho += t.drho; diffusion += t.diffusion; ax += t.ax; ay += t.ay; az += t.az;
         }
-        column_sums<5>(T, st, n_pad, sum);
       }
-      const float drho = sum[0], diffusion = sum[1], ax = sum[2], ay = sum[3], az = sum[4];
       drho_[i] = double{drho} + dd_coef * double{diffusion};
       acc_pairs_[i] = {ax, ay, az};  // gravity is added where it is read (accel())
       if (viscous) {
-        const double G[3][3] = {{-sum[5], -sum[6], -sum[7]}, {-sum[8], -sum[9], -sum[10]}, {-sum[11], -sum[12], -sum[13]}};
+        const double G[3][3] = {{gxx, gxy, gxz}, {gyx, gyy, gyz}, {gzx, gzy, gzz}};
         const Sym3 eps = physics::deviatoric_strain_rate(G, dim);
         // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11); no cap: the
         // implicit solve takes mu_eq as it is.
