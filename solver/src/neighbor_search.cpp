@@ -256,10 +256,10 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     std::copy(parked, parked + n_passive, buf + n_active);
     return n_active;
   };
-  // Two passes over the searched points, counting and then writing each list in its place, so the list is
-  // built in `out` (no second copy of a large list: the list is most of a simulation's memory). The first
-  // pass also keeps the hits of whole chunks of rows while keep_limit_ lasts, and the second copies those
-  // instead of searching again: on the Kato flume (1.8 10^6 entries) every row is kept,
+  // Two passes over the searched points, counting (and ordering each row) and then writing each list in its
+  // place, so the list is built in `out` (no second copy of a large list: the list is most of a simulation's
+  // memory). The first pass also keeps the hits of whole chunks of rows while keep_limit_ lasts, and the
+  // second copies those instead of searching again: on the Kato flume (1.8 10^6 entries) every row is kept,
   // and a build searches once; at 10^6 particles most rows are searched twice, for 16 MiB.
   // Passive points are not searched (scanning 3^dim cells for each of many wall particles would cost more
   // than all the fluid); their lists are the transpose of the searched points' passive neighbours.

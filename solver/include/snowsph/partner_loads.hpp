@@ -192,7 +192,7 @@ template <bool WithY>
   }
   alignas(32) double lx[4], ly[4], lz[4], mx[4], my[4], mz[4], ld[4];
   _mm256_store_pd(lx, ax); _mm256_store_pd(ly, ay); _mm256_store_pd(lz, az); _mm256_store_pd(ld, d4);
-  _mm256_store_pd(mx, bx); _mm256_store_pd(my, by); _mm256_store_pd(mz, bz);
+  if constexpr (WithY) { _mm256_store_pd(mx, bx); _mm256_store_pd(my, by); _mm256_store_pd(mz, bz); }
 #else
   double lx[4] = {0, 0, 0, 0}, ly[4] = {0, 0, 0, 0}, lz[4] = {0, 0, 0, 0}, ld[4] = {0, 0, 0, 0};
   double mx[4] = {0, 0, 0, 0}, my[4] = {0, 0, 0, 0}, mz[4] = {0, 0, 0, 0};
