@@ -142,8 +142,7 @@ void partner_load_rates() {
   off[kN] = static_cast<std::uint32_t>(idx.size());
   std::vector<float> field[kF];
   std::vector<float> coef(idx.size());  // float, as the solver's coefficients
-  const std::size_t st = detail::scratch_stride(kRuns * kRun);
-  std::vector<detail::Record> records(kN), scratch(st);  // scratch: 16 fields of st floats
+  std::vector<detail::Record> records(kN), scratch(16);  // scratch: 16 fields of a block of 16 partners
   std::vector<Vec3> x3(kN);
   std::vector<Vec3Padded> x4(kN);
   for (std::size_t c = 0; c < kF; ++c) {
@@ -187,13 +186,16 @@ void partner_load_rates() {
     double total = 0;
     for (std::uint32_t i = 0; i < kN; ++i) {
       const std::uint32_t n = O[i + 1] - O[i];
-      detail::gather_records(records.data(), I + O[i], n, S, st);
       float s = 0;
+      for (std::uint32_t q = 0; q < n; q += 16) {  // a block at a time, as the rate pass
+        const std::uint32_t m = std::min<std::uint32_t>(16, n - q);
+        detail::gather_record_block(records.data(), I + O[i] + q, m, S);
 #pragma omp simd reduction(+ : s)
-      for (std::uint32_t q = 0; q < n; ++q) {
-        float t = 0;
-        for (std::size_t c = 0; c < kF; c += 2) t += S[c * st + q] * S[(c + 1) * st + q];
-        s += t;
+        for (std::uint32_t l = 0; l < m; ++l) {
+          float t = 0;
+          for (std::size_t c = 0; c < kF; c += 2) t += S[c * 16 + l] * S[(c + 1) * 16 + l];
+          s += t;
+        }
       }
       total += s;
     }

@@ -1,13 +1,16 @@
 // The partner loaders of snowsph/partner_loads.hpp against the direct loops they replace: every row length
 // around the vector widths (0 to 39 entries for the records, 0 to 19 for the sums and the solve's assembly),
-// partners in any order and repeated, records at any index.
+// partners in any order and repeated, records at any index; and the rate pass's lane helpers (lanes16.hpp)
+// against the scalar operations.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
 #include <vector>
 
+#include "snowsph/lanes16.hpp"
 #include "snowsph/partner_loads.hpp"
 
 namespace snowsph {
@@ -24,15 +27,17 @@ TEST(PartnerLoads, RecordsCopiedFieldByFieldForAnyRowLength) {
   for (std::size_t n = 0; n < 40; ++n) {
     std::vector<std::uint32_t> idx(n);
     for (auto& j : idx) j = pick(gen);
-    const std::size_t stride = detail::scratch_stride(n);
-    ASSERT_GE(stride, n);
-    ASSERT_EQ(stride % 16, 0u);
-    std::vector<detail::Record> out(stride);  // 16 fields of stride floats, 64-byte aligned
-    float* o = out.data()->v;
-    detail::gather_records(rec.data(), idx.data(), n, o, stride);
-    for (std::size_t q = 0; q < n; ++q)
-      for (std::size_t c = 0; c < detail::kRecord; ++c)
-        ASSERT_EQ(o[c * stride + q], rec[idx[q]].v[c]) << "n " << n << " q " << q << " c " << c;
+    // The row block by block, as the pair loops take it; the lanes past the row repeat its last partner.
+    for (std::size_t q = 0; q < n; q += 16) {
+      const std::size_t m = std::min<std::size_t>(16, n - q);
+      std::vector<detail::Record> out(16);  // 16 fields of 16 floats, 64-byte aligned
+      float* o = out.data()->v;
+      detail::gather_record_block(rec.data(), idx.data() + q, m, o);
+      for (std::size_t l = 0; l < 16; ++l)
+        for (std::size_t c = 0; c < detail::kRecord; ++c)
+          ASSERT_EQ(o[16 * c + l], rec[idx[q + std::min(l, m - 1)]].v[c]) << "n " << n << " q " << q << " l " << l
+                                                                          << " c " << c;
+    }
   }
 }
 
@@ -112,6 +117,65 @@ TEST(PartnerLoads, AssemblyRowGivesTheCoefficientsAndTheirSums) {
         EXPECT_EQ(sx1[a], tx[a]);
       }
     }
+}
+
+// lanes16.hpp: the sums of many vectors' lanes at once are each vector's sum, by one tree for all.
+template <std::size_t N>
+void check_lane_sums(std::mt19937& gen) {
+  std::uniform_real_distribution<float> val(-1.0f, 1.0f);
+  lanes::F16 s[N];
+  for (auto& v : s)
+    for (std::size_t l = 0; l < lanes::kLanes; ++l) v[l] = val(gen);
+  float out[N];
+  lanes::lane_sums(s, out);
+  for (std::size_t n = 0; n < N; ++n) {
+    double direct = 0, scale = 0;
+    for (std::size_t l = 0; l < lanes::kLanes; ++l) { direct += s[n][l]; scale += std::abs(s[n][l]); }
+    EXPECT_NEAR(out[n], direct, 16 * 6e-8 * scale) << "N " << N << " sum " << n;
+    EXPECT_EQ(out[n], lanes::lane_sum(s[n])) << "N " << N << " sum " << n;  // the same tree, to the bit
+  }
+}
+
+TEST(Lanes16, LaneSumsAreEachVectorsSum) {
+  std::mt19937 gen(3);
+  for (int rep = 0; rep < 20; ++rep) {
+    check_lane_sums<1>(gen);
+    check_lane_sums<5>(gen);
+    check_lane_sums<14>(gen);
+    check_lane_sums<16>(gen);
+  }
+  // Lane l of one vector alone: the sum is the lane itself, so no lane is dropped or counted twice.
+  for (std::size_t l = 0; l < lanes::kLanes; ++l) {
+    lanes::F16 s[14] = {};
+    s[13][l] = 1.0f;
+    s[2][l] = 2.0f;
+    float out[14];
+    lanes::lane_sums(s, out);
+    for (std::size_t n = 0; n < 14; ++n) EXPECT_EQ(out[n], n == 13 ? 1.0f : n == 2 ? 2.0f : 0.0f) << l << " " << n;
+  }
+}
+
+TEST(Lanes16, LaneFunctionsAreTheScalarOnesLaneByLane) {
+  alignas(64) float a[16], b[16];
+  for (std::size_t l = 0; l < 16; ++l) {
+    a[l] = 0.75f * static_cast<float>(l) - 5.5f;  // ties to even included: -5.5, -2.5, 0.5, ...
+    b[l] = 3.0f - 0.5f * static_cast<float>(l);
+  }
+  const lanes::F16 A = lanes::load(a), B = lanes::load(b);
+  const lanes::F16 mx = lanes::max(A, B), rn = lanes::nearbyint(A), sq = lanes::sqrt(A * A);
+  for (std::size_t l = 0; l < 16; ++l) {
+    EXPECT_EQ(mx[l], std::max(a[l], b[l])) << l;
+    EXPECT_EQ(rn[l], std::nearbyint(a[l])) << l;
+    EXPECT_EQ(sq[l], std::sqrt(a[l] * a[l])) << l;
+  }
+  // store_first() writes the first n lanes and nothing after them.
+  for (std::size_t n = 0; n <= 16; ++n) {
+    float out[20];
+    std::fill(out, out + 20, -1.0f);
+    lanes::store_first(out + 1, A, n);
+    EXPECT_EQ(out[0], -1.0f);
+    for (std::size_t l = 0; l < 19; ++l) EXPECT_EQ(out[l + 1], l < n ? a[l] : -1.0f) << "n " << n << " lane " << l;
+  }
 }
 
 }  // namespace

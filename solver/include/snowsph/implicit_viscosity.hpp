@@ -33,8 +33,9 @@ namespace snowsph {
 // inv_r2_eta2 = 1 / (r^2 + eta^2), which the rate pass also needs for its density diffusion: one division
 // for both.
 // T: double in the solver's own assembly, float in the rate pass.
-template <class T>
-inline T morris_pair_weight(T vol_i, T vol_j, T F, T r2, T inv_r2_eta2, bool fluid_j, T wall_scale) {
+// M: bool, or the lanes' mask where T is a vector of lanes (lanes16.hpp).
+template <class T, class M>
+inline T morris_pair_weight(T vol_i, T vol_j, T F, T r2, T inv_r2_eta2, M fluid_j, T wall_scale) {
   const T w = (vol_i * vol_j) * (-F * r2) * inv_r2_eta2;
   return fluid_j ? w : -wall_scale * w;
 }

@@ -6,10 +6,10 @@
 // (docs/performance.md, session 9, microbenchmarks: 2.75 ns per list entry for 8 double fields by gathers,
 // 1.10 ns by a record copy; 1.7 ns per entry for a 3-vector product by gathers, 0.64 ns by
 // padded_row_sum()). Both functions below load a partner's fields as one contiguous block instead:
-// - gather_records(): each particle keeps the fields its partners read in one record of 16 floats (one
-//   cache line); a row's records are copied into a structure of arrays by one 64-byte load per record and a
-//   16 x 16 transpose in registers. The pair loops then read consecutive memory, which the compiler
-//   vectorises with plain loads. (Session 9 kept two records of 8 doubles; float halves the lines a row
+// - gather_record_block(): each particle keeps the fields its partners read in one record of 16 floats (one
+//   cache line); a block of 16 partners' records is copied into a structure of arrays by one 64-byte load
+//   per record and a 16 x 16 transpose in registers. The pair loops then read each field of the 16 with one
+//   aligned load. (Session 9 kept two records of 8 doubles; float halves the lines a row
 //   loads, and the pair loops run 16 lanes wide: session 10.)
 // - padded_row_sum(): the 3-vectors are kept on 32 bytes each; one 256-bit load and one FMA per entry.
 // Where AVX-512 (AVX2 and FMA for the second) is not compiled in, plain loops do the same.
@@ -30,64 +30,55 @@ namespace snowsph::detail {
 
 constexpr std::size_t kRecord = 16;  // floats per record
 
-// One record: a cache line of its own (gather_records() loads it with an aligned 64-byte load).
+// One record: a cache line of its own (gather_record_block() loads it with an aligned 64-byte load).
 struct alignas(64) Record { float v[kRecord]; };
 
-// The rows' scratch: field c of entry q at out[c * stride + q]; stride >= n rounded up to 16 (gather_records()
-// writes whole blocks of 16), and out 64-byte aligned with stride a multiple of 16, so each field's array is
-// aligned too.
-inline std::size_t scratch_stride(std::size_t max_row) { return (max_row + 15) / 16 * 16 + 16; }
-
-// out[c * stride + q] = rec[idx[q]].v[c] for q < n, c < 16.
-inline void gather_records(const Record* rec, const std::uint32_t* idx, std::size_t n, float* out,
-                           std::size_t stride) {
-  std::size_t q = 0;
+// out[16 c + l] = rec[idx[min(l, n - 1)]].v[c] for l < 16, c < 16: a block of up to 16 partners (n >= 1), field
+// by field, 64-byte aligned. The lanes past n repeat the last partner: the pair loops run over whole blocks
+// and zero what those lanes add (rates_fused.cpp); copying them costs less than copying the tail field by
+// field.
+inline void gather_record_block(const Record* rec, const std::uint32_t* idx, std::size_t n, float* out) {
 #if defined(__AVX512F__)
-  // The last block is a whole one too: its lanes past n repeat the row's last partner (stride leaves room
-  // for them, and no loop reads them), which costs less than copying the tail field by field.
   // (The zero-masking forms with every lane set are the plain instructions; GCC 12 warns about the
   // undefined source register of the unmasked intrinsics.)
   constexpr __mmask16 all = 0xFFFF;
   constexpr __mmask8 all8 = 0xFF;
-  for (; q < n; q += 16) {
-    __m512 v[16];
-    if (q + 16 <= n) {
-      for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[q + l]].v);
-    } else {
-      for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(q + l, n - 1)]].v);
-    }
-    // Entries a, b, c, d = records 4g .. 4g+3. Step 1 interleaves pairs of entries element by element
-    // within each 128-bit chunk, step 2 pairs of those, so that R[4g + f] holds, chunk by chunk, fields
-    // f, f + 4, f + 8, f + 12 of the group's four entries.
-    __m512 R[16];
-    for (std::size_t g = 0; g < 4; ++g) {
-      const __m512 t0 = _mm512_maskz_unpacklo_ps(all, v[4 * g], v[4 * g + 1]);
-      const __m512 t1 = _mm512_maskz_unpackhi_ps(all, v[4 * g], v[4 * g + 1]);
-      const __m512 t2 = _mm512_maskz_unpacklo_ps(all, v[4 * g + 2], v[4 * g + 3]);
-      const __m512 t3 = _mm512_maskz_unpackhi_ps(all, v[4 * g + 2], v[4 * g + 3]);
-      const auto pd = [](__m512 a) { return _mm512_castps_pd(a); };
-      R[4 * g + 0] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t0), pd(t2)));
-      R[4 * g + 1] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t0), pd(t2)));
-      R[4 * g + 2] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t1), pd(t3)));
-      R[4 * g + 3] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t1), pd(t3)));
-    }
-    // Step 3 gathers chunk c of the four groups into field f + 4c: groups (0, 1) and (2, 3) first, then
-    // across the two halves.
-    float* o = out + q;
-    for (std::size_t f = 0; f < 4; ++f) {
-      const __m512 x01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0x44);   // g0c0 g0c1 g1c0 g1c1
-      const __m512 y01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0xEE);   // g0c2 g0c3 g1c2 g1c3
-      const __m512 x23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0x44);
-      const __m512 y23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0xEE);
-      _mm512_store_ps(o + (f + 0) * stride, _mm512_maskz_shuffle_f32x4(all, x01, x23, 0x88));
-      _mm512_store_ps(o + (f + 4) * stride, _mm512_maskz_shuffle_f32x4(all, x01, x23, 0xDD));
-      _mm512_store_ps(o + (f + 8) * stride, _mm512_maskz_shuffle_f32x4(all, y01, y23, 0x88));
-      _mm512_store_ps(o + (f + 12) * stride, _mm512_maskz_shuffle_f32x4(all, y01, y23, 0xDD));
-    }
+  __m512 v[16];
+  if (n >= 16) {
+    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[l]].v);
+  } else {
+    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(l, n - 1)]].v);
+  }
+  // Entries a, b, c, d = records 4g .. 4g+3. Step 1 interleaves pairs of entries element by element
+  // within each 128-bit chunk, step 2 pairs of those, so that R[4g + f] holds, chunk by chunk, fields
+  // f, f + 4, f + 8, f + 12 of the group's four entries.
+  __m512 R[16];
+  for (std::size_t g = 0; g < 4; ++g) {
+    const __m512 t0 = _mm512_maskz_unpacklo_ps(all, v[4 * g], v[4 * g + 1]);
+    const __m512 t1 = _mm512_maskz_unpackhi_ps(all, v[4 * g], v[4 * g + 1]);
+    const __m512 t2 = _mm512_maskz_unpacklo_ps(all, v[4 * g + 2], v[4 * g + 3]);
+    const __m512 t3 = _mm512_maskz_unpackhi_ps(all, v[4 * g + 2], v[4 * g + 3]);
+    const auto pd = [](__m512 a) { return _mm512_castps_pd(a); };
+    R[4 * g + 0] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t0), pd(t2)));
+    R[4 * g + 1] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t0), pd(t2)));
+    R[4 * g + 2] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all8, pd(t1), pd(t3)));
+    R[4 * g + 3] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all8, pd(t1), pd(t3)));
+  }
+  // Step 3 gathers chunk c of the four groups into field f + 4c: groups (0, 1) and (2, 3) first, then
+  // across the two halves.
+  for (std::size_t f = 0; f < 4; ++f) {
+    const __m512 x01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0x44);   // g0c0 g0c1 g1c0 g1c1
+    const __m512 y01 = _mm512_maskz_shuffle_f32x4(all, R[f], R[4 + f], 0xEE);   // g0c2 g0c3 g1c2 g1c3
+    const __m512 x23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0x44);
+    const __m512 y23 = _mm512_maskz_shuffle_f32x4(all, R[8 + f], R[12 + f], 0xEE);
+    _mm512_store_ps(out + 16 * (f + 0), _mm512_maskz_shuffle_f32x4(all, x01, x23, 0x88));
+    _mm512_store_ps(out + 16 * (f + 4), _mm512_maskz_shuffle_f32x4(all, x01, x23, 0xDD));
+    _mm512_store_ps(out + 16 * (f + 8), _mm512_maskz_shuffle_f32x4(all, y01, y23, 0x88));
+    _mm512_store_ps(out + 16 * (f + 12), _mm512_maskz_shuffle_f32x4(all, y01, y23, 0xDD));
   }
 #else
-  for (; q < n; ++q)
-    for (std::size_t c = 0; c < kRecord; ++c) out[c * stride + q] = rec[idx[q]].v[c];
+  for (std::size_t l = 0; l < 16; ++l)
+    for (std::size_t c = 0; c < kRecord; ++c) out[16 * c + l] = rec[idx[std::min(l, n - 1)]].v[c];
 #endif
 }
 

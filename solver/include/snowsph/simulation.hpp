@@ -184,13 +184,10 @@ class Simulation {
   std::vector<double> p_, rho_eff_, p_rho2_;
   // The fields the one-pass loop reads of a partner, one cache line of 16 floats per particle (rates_fused.cpp,
   // partner_loads.hpp): x, y, z, vx, vy, vz, m, fluid flag, rho_eff, rho - rho0, P/rho^2, wall normal (3),
-  // wall depth, m/rho_eff. Written by evaluate() for the particles taking part; the pair loops copy a row's
-  // worth at a time into row_scratch_ instead of gathering field by field.
+  // wall depth, m/rho_eff. Written by evaluate() for the particles taking part; the pair loops copy 16
+  // partners' worth at a time into a block on the stack instead of gathering field by field.
   HugeVector<detail::Record> records_;
   std::int64_t records_build_ = -1;  // the list build when every record was last written
-  std::vector<std::vector<detail::Record>> row_scratch_;  // 16 fields and the pair weights, stride floats each
-  std::size_t scratch_stride_ = 0;
-  std::int64_t scratch_build_ = -1;
   // The acceleration: the two-pass loops (rates.cpp) keep it in double; the one-pass loop keeps its float
   // sum over the pairs (12 B per particle, not 24) and gravity is added in double where it is read, as the
   // loop itself did before: the same value to the bit (accel()).
