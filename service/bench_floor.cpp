@@ -189,7 +189,8 @@ void partner_load_rates() {
       float s = 0;
       for (std::uint32_t q = 0; q < n; q += 16) {  // a block at a time, as the rate pass
         const std::uint32_t m = std::min<std::uint32_t>(16, n - q);
-        detail::gather_record_block(records.data(), I + O[i] + q, m, S);
+        if (O[i] + q + 16 > idx.size()) break;  // (the list's last entries: not worth a padded copy here)
+        detail::gather_record_block(records.data(), I + O[i] + q, S);
 #pragma omp simd reduction(+ : s)
         for (std::uint32_t l = 0; l < m; ++l) {
           float t = 0;

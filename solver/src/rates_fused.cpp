@@ -167,6 +167,7 @@ void Simulation::evaluate_fused(bool viscous) {
   const detail::Record* rec = records_.data();  // evaluate() wrote them for this state
   const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
   const std::uint32_t* off = nl_.offset.data(); const std::uint32_t* list = nl_.index.data();
+  const std::size_t list_end = nl_.index.size();
   const Vec3 Ld = search_.periods();
 
   // The pair loops run in float, 16 lanes wide, on the float records (partner_loads.hpp); each particle's
@@ -206,24 +207,38 @@ void Simulation::evaluate_fused(bool viscous) {
     // The partners: idx[k0 .. k1) of the list, or of this thread's buffer filled by the scan (walls: fluid only).
     const std::uint32_t* idx = list;
     std::uint32_t k0 = 0, k1 = 0;
+    std::size_t idx_end = list_end;  // the entries readable at idx
     if (scan) {
-      std::uint32_t* buf = scan_buf_[static_cast<std::size_t>(omp_get_thread_num())].data();
-      k1 = static_cast<std::uint32_t>(scan_.neighbors(i, P_.x[i], wall[i] != 0, buf));
-      idx = buf;
+      std::vector<std::uint32_t>& buf = scan_buf_[static_cast<std::size_t>(omp_get_thread_num())];
+      k1 = static_cast<std::uint32_t>(scan_.neighbors(i, P_.x[i], wall[i] != 0, buf.data()));
+      idx = buf.data();
+      idx_end = buf.size();
     } else {
       k0 = off[i]; k1 = off[i + 1];
     }
     const std::uint32_t n_row = k1 - k0;
-    // Partners q .. q + 15 into B. The pair loops run over whole blocks of 16 lanes: gather_record_block()
-    // fills the last block's spare lanes with the row's last partner, and a zero mass and volume there make
-    // every sum below take exactly zero from them (each term carries m_j or V_j). Without this, each row's
-    // last n_row % 16 partners went through a scalar remainder loop at a sixteenth of the speed: on the Kato
-    // flume about a tenth of a fluid row (66 entries) and all of a wall's (9); docs/performance.md, session 14.
+    // Partners q .. q + 15 into B. The pair loops run over whole blocks of 16 lanes: the last block's spare
+    // lanes take the entries after the row (the next row's partners: particles all the same), and a zero mass
+    // and volume there make every sum below take exactly zero from them (each term carries m_j or V_j).
+    // Without this, each row's last n_row % 16 partners went through a scalar remainder loop at a sixteenth
+    // of the speed: on the Kato flume about a tenth of a fluid row (66 entries) and all of a wall's (9);
+    // docs/performance.md, sessions 14 and 17. Only a block that would read past the end of the list takes
+    // a copy of its entries, padded with the row's last.
     alignas(64) float B[16 * detail::kRecord];
     const auto load_block = [&](std::uint32_t q) __attribute__((always_inline)) {
       const std::uint32_t n = std::min<std::uint32_t>(16, n_row - q);
-      detail::gather_record_block(rec, idx + k0 + q, n, B);
-      for (std::uint32_t l = n; l < 16; ++l) B[16 * kMass + l] = B[16 * kVol + l] = 0.0f;
+      const std::uint32_t* ib = idx + k0 + q;
+      alignas(64) std::uint32_t padded[16];
+      if (k0 + q + 16 > idx_end) {
+        for (std::uint32_t l = 0; l < 16; ++l) padded[l] = ib[std::min(l, n - 1)];
+        ib = padded;
+      }
+      detail::gather_record_block(rec, ib, B);
+      if (n < 16) {
+        const auto live = lanes::first(n);
+        lanes::store(B + 16 * kMass, live ? field(B, kMass) : F16{});
+        lanes::store(B + 16 * kVol, live ? field(B, kVol) : F16{});
+      }
       return n;
     };
     if (wall[i]) {

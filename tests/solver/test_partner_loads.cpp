@@ -25,18 +25,16 @@ TEST(PartnerLoads, RecordsCopiedFieldByFieldForAnyRowLength) {
   std::mt19937 gen(7);
   std::uniform_int_distribution<std::uint32_t> pick(0, kParticles - 1);
   for (std::size_t n = 0; n < 40; ++n) {
-    std::vector<std::uint32_t> idx(n);
+    // A row of n entries and the 16 after it (what a row's last block reads past its end).
+    std::vector<std::uint32_t> idx(n + 16);
     for (auto& j : idx) j = pick(gen);
-    // The row block by block, as the pair loops take it; the lanes past the row repeat its last partner.
     for (std::size_t q = 0; q < n; q += 16) {
-      const std::size_t m = std::min<std::size_t>(16, n - q);
       std::vector<detail::Record> out(16);  // 16 fields of 16 floats, 64-byte aligned
       float* o = out.data()->v;
-      detail::gather_record_block(rec.data(), idx.data() + q, m, o);
+      detail::gather_record_block(rec.data(), idx.data() + q, o);
       for (std::size_t l = 0; l < 16; ++l)
         for (std::size_t c = 0; c < detail::kRecord; ++c)
-          ASSERT_EQ(o[16 * c + l], rec[idx[q + std::min(l, m - 1)]].v[c]) << "n " << n << " q " << q << " l " << l
-                                                                          << " c " << c;
+          ASSERT_EQ(o[16 * c + l], rec[idx[q + l]].v[c]) << "n " << n << " q " << q << " l " << l << " c " << c;
     }
   }
 }

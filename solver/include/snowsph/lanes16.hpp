@@ -35,6 +35,11 @@ inline F16 load(const float* p) {
 }
 inline void store(float* p, F16 v) { std::memcpy(__builtin_assume_aligned(p, 64), &v, sizeof v); }
 inline F16 splat(float s) { return F16{} + s; }
+// Lanes 0 .. n-1 set, the rest clear.
+inline I16 first(std::uint32_t n) {
+  const I16 lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  return lane < static_cast<std::int32_t>(n);
+}
 // The first n lanes (n <= 16) to p, which need not be aligned.
 inline void store_first(float* p, F16 v, std::size_t n) {
 #if defined(__AVX512F__)

@@ -33,22 +33,17 @@ constexpr std::size_t kRecord = 16;  // floats per record
 // One record: a cache line of its own (gather_record_block() loads it with an aligned 64-byte load).
 struct alignas(64) Record { float v[kRecord]; };
 
-// out[16 c + l] = rec[idx[min(l, n - 1)]].v[c] for l < 16, c < 16: a block of up to 16 partners (n >= 1), field
-// by field, 64-byte aligned. The lanes past n repeat the last partner: the pair loops run over whole blocks
-// and zero what those lanes add (rates_fused.cpp); copying them costs less than copying the tail field by
-// field.
-inline void gather_record_block(const Record* rec, const std::uint32_t* idx, std::size_t n, float* out) {
+// out[16 c + l] = rec[idx[l]].v[c] for l < 16, c < 16: 16 partners' records, field by field, into a block
+// 64-byte aligned. All 16 idx[l] must be particles: where a row has fewer, the caller passes the entries that
+// follow it (they are the next row's) and zeroes what those lanes add (rates_fused.cpp).
+inline void gather_record_block(const Record* rec, const std::uint32_t* idx, float* out) {
 #if defined(__AVX512F__)
   // (The zero-masking forms with every lane set are the plain instructions; GCC 12 warns about the
   // undefined source register of the unmasked intrinsics.)
   constexpr __mmask16 all = 0xFFFF;
   constexpr __mmask8 all8 = 0xFF;
   __m512 v[16];
-  if (n >= 16) {
-    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[l]].v);
-  } else {
-    for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[std::min(l, n - 1)]].v);
-  }
+  for (std::size_t l = 0; l < 16; ++l) v[l] = _mm512_load_ps(rec[idx[l]].v);
   // Entries a, b, c, d = records 4g .. 4g+3. Step 1 interleaves pairs of entries element by element
   // within each 128-bit chunk, step 2 pairs of those, so that R[4g + f] holds, chunk by chunk, fields
   // f, f + 4, f + 8, f + 12 of the group's four entries.
@@ -78,7 +73,7 @@ inline void gather_record_block(const Record* rec, const std::uint32_t* idx, std
   }
 #else
   for (std::size_t l = 0; l < 16; ++l)
-    for (std::size_t c = 0; c < kRecord; ++c) out[16 * c + l] = rec[idx[std::min(l, n - 1)]].v[c];
+    for (std::size_t c = 0; c < kRecord; ++c) out[16 * c + l] = rec[idx[l]].v[c];
 #endif
 }
 
