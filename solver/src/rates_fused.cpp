@@ -218,8 +218,10 @@ void Simulation::evaluate_fused(bool viscous) {
     }
     const std::uint32_t n_row = k1 - k0;
     // Partners q .. q + 15 into B. The pair loops run over whole blocks of 16 lanes: the last block's spare
-    // lanes take the entries after the row (the next row's partners: particles all the same), and a zero mass
-    // and volume there make every sum below take exactly zero from them (each term carries m_j or V_j).
+    // lanes take the entries after the row, and a zero mass and volume there make every sum below take
+    // exactly zero from them (each term carries m_j or V_j; the zeros are selected, not multiplied in, and the
+    // other fields are finite). Those entries are the next rows' partners: particles taking part, whose
+    // records this evaluation wrote (a scan buffer's leftovers are earlier rows' partners, records as finite).
     // Without this, each row's last n_row % 16 partners went through a scalar remainder loop at a sixteenth
     // of the speed: on the Kato flume about a tenth of a fluid row (66 entries) and all of a wall's (9);
     // docs/performance.md, sessions 14 and 17. Only a block that would read past the end of the list takes
