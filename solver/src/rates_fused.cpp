@@ -16,9 +16,6 @@
 // viscosity eq 31-34, the velocity gradient eq 26-28 with Morris et al.'s (1997) no-slip wall velocity;
 // density diffusion after Fourtakas et al. (2019) eq 9.
 #include <algorithm>
-#include <cmath>
-#include <cstring>
-#include <limits>
 #include <type_traits>
 
 #include <omp.h>
@@ -274,9 +271,7 @@ void Simulation::evaluate_fused(bool viscous) {
           const PairTerms t = fluid_pair<Periodic, Same>(k, o, B);
           acc[kDrho] += t.drho; acc[kDiffusion] += t.diffusion; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
         }
-        float s[kInviscidSums];
-        lanes::lane_sums(acc, s);
-        std::copy(s, s + kInviscidSums, sum);
+        lanes::lane_sums(acc, sum);
       }
     };
     if (same_eps) row_sums(std::true_type{});

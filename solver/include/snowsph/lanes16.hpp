@@ -27,7 +27,7 @@ constexpr std::size_t kLanes = 16;
 using F16 = float __attribute__((vector_size(64)));
 using I16 = std::int32_t __attribute__((vector_size(64)));  // a comparison's result: -1 (true) or 0 per lane
 
-// p is 64-byte aligned (the rows' scratch is: partner_loads.hpp).
+// p is 64-byte aligned (the rate pass's block of partners is: rates_fused.cpp).
 inline F16 load(const float* p) {
   F16 v;
   std::memcpy(&v, __builtin_assume_aligned(p, 64), sizeof v);
@@ -95,11 +95,11 @@ inline F16 fold1(F16 a, F16 b) {
          __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
 }
 
-// out[n] = the sum of the 16 lanes of s[n], for n < N (N <= 16; missing inputs count as zero). Lane l of a
-// sum is added as ((l + l^8) + (l^4 ..)) ..: the same tree for every sum, so a result depends on the lanes'
-// values only, not on N or on the sum's place.
+// out[n] = the sum of the 16 lanes of s[n], for n < N (N <= 16; missing inputs count as zero); out holds N
+// floats. Lane l of a sum is added as ((l + l^8) + (l^4 ..)) ..: the same tree for every sum, so a result
+// depends on the lanes' values only, not on N or on the sum's place.
 template <std::size_t N>
-inline void lane_sums(const F16 (&s)[N], float (&out)[N]) {
+inline void lane_sums(const F16 (&s)[N], float* out) {
   static_assert(N >= 1 && N <= 16);
   const auto at = [&](std::size_t n) { return n < N ? s[n] : F16{}; };
   F16 a[8], b[4], c[2];

@@ -15,7 +15,6 @@
 // Where AVX-512 (AVX2 and FMA for the second) is not compiled in, plain loops do the same.
 #pragma once
 
-#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
