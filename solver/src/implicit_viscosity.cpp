@@ -465,18 +465,35 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       double alpha[3];
       for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
       // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
-      for (std::size_t f = lo; f < hi; ++f) {
-        const std::size_t i = fluid[f];
-        for (int c = 0; c < 3; ++c) {
-          v[i][c] += alpha[c] * p_[i].v[c];
-          r_[i][c] -= alpha[c] * q_[i][c];
+      if (jacobi) {
+        // One walk of the rows instead of two; z = D^-1 r is not stored: the new direction below takes it
+        // from r again, by the same expression (the same bits as from a stored z). 6-7 % off the CG loop of
+        // the Kato preview (in-process A/B, docs/performance.md, session 18).
+        double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
+        for (std::size_t f = lo; f < hi; ++f) {
+          const std::size_t i = fluid[f];
+          const double inv_d = 1.0 / diag_[i];
+          for (int c = 0; c < 3; ++c) {
+            v[i][c] += alpha[c] * p_[i].v[c];
+            const double r = r_[i][c] - alpha[c] * q_[i][c];
+            r_[i][c] = r;
+            srz[c] += r * (r * inv_d);
+            srr[c] += r * r;
+          }
         }
-      }
-      if (!jacobi) {
+        for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
+      } else {
+        for (std::size_t f = lo; f < hi; ++f) {
+          const std::size_t i = fluid[f];
+          for (int c = 0; c < 3; ++c) {
+            v[i][c] += alpha[c] * p_[i].v[c];
+            r_[i][c] -= alpha[c] * q_[i][c];
+          }
+        }
 #pragma omp barrier
         precondition_team(P, nl);
+        preconditioned_sums_team(false, false, my + kRz, my + kRr);
       }
-      preconditioned_sums_team(jacobi, false, my + kRz, my + kRr);
 #pragma omp barrier
       double rz_new[3];
       sum(kRz, rz_new);
@@ -485,9 +502,18 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
       for (int c = 0; c < 3; ++c) rz[c] = rz_new[c];
       // p = z + beta p; then a barrier: the next product gathers every thread's p.
-      for (std::size_t f = lo; f < hi; ++f) {
-        const std::size_t i = fluid[f];
-        for (int c = 0; c < 3; ++c) p_[i].v[c] = z_[i][c] + beta[c] * p_[i].v[c];
+      if (jacobi) {
+        for (std::size_t f = lo; f < hi; ++f) {
+          const std::size_t i = fluid[f];
+          const Vec3 z = r_[i] * (1.0 / diag_[i]);
+          // (the fused multiply-add written out: left to contraction, GCC fused r * (1/d) instead)
+          for (int c = 0; c < 3; ++c) p_[i].v[c] = std::fma(beta[c], p_[i].v[c], z[c]);
+        }
+      } else {
+        for (std::size_t f = lo; f < hi; ++f) {
+          const std::size_t i = fluid[f];
+          for (int c = 0; c < 3; ++c) p_[i].v[c] = z_[i][c] + beta[c] * p_[i].v[c];
+        }
       }
 #pragma omp barrier
       ++it;
