@@ -411,9 +411,14 @@ bool Simulation::viscous_step(double dt) {
   const std::size_t nf = fluid_idx_.size();
   v_explicit_.resize(nf);  // per fluid slot
   if (outer > 1) v_picard_.resize(nf);
+  // The density at x^{n+1} is read only where the weights are computed here (after a rebuild) and by the
+  // Picard passes' strain rate; otherwise rho_eff_ keeps the half-step evaluation's, which nothing reads
+  // before the next evaluation rewrites it.
+  const bool rho_needed = outer > 1 || !weights;
 #pragma omp parallel num_threads(threads_)
   {
-  for_each_active([&](std::size_t i) { rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0); });
+  if (rho_needed)
+    for_each_active([&](std::size_t i) { rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0); });
 #pragma omp for schedule(static) nowait
   for (std::size_t f = 0; f < nf; ++f) v_explicit_[f] = P_.v[fluid_idx_[f]];
   }
