@@ -26,6 +26,17 @@ struct OpCount {
 OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_entries, double fluid,
                  double wall);
 
+// What the host gives this VM at the moment: the FMA chains' rate on one thread and on two at once. The two
+// vCPUs are not always two free cores: the 2-thread rate has been seen anywhere from 1.1 to 2.0 times the
+// 1-thread one within the hour, and a case's parallel efficiency moves with it (docs/performance.md,
+// session 18). measure() probes before and after its timed steps.
+struct HostProbe {
+  double fma_1t = 0, fma_2t = 0;      // flop/s
+  double triad_1t = 0, triad_2t = 0;  // B/s
+  double handoff_ns = 0;              // one-way latency of a cache line passed between the two threads
+};
+HostProbe probe_host();
+
 // Helpers shared by the children.
 double median(std::vector<double> v);
 double vm_kib(const char* field);  // "VmRSS" or "VmHWM" from /proc/self/status, KiB; 0 when unknown

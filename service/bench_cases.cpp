@@ -164,6 +164,7 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps,
   const Simulation::SolveStats vs0 = sim.viscous_solve_stats();
   std::vector<double> per_step;
   double active = 0;
+  const HostProbe before = probe_host();
   const double cpu0 = cpu_seconds();
   for (int r = 0; r < repeats && !sim.diagnostic(); ++r) {
     const auto t0 = clk::now();
@@ -172,6 +173,7 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps,
     if (done > 0) per_step.push_back(since(t0) / done);
   }
   const double cpu = cpu_seconds() - cpu0;
+  const HostProbe after = probe_host();
   const double hwm = vm_kib("VmHWM");
   if (sim.diagnostic()) std::fprintf(stderr, "unstable: %s\n", sim.diagnostic()->message().c_str());
   const double ns = static_cast<double>(sim.steps() - steps0);
@@ -195,6 +197,15 @@ int measure(const Scene& scene, int threads, int warmup, int repeats, int steps,
   emit("ph_integration", (ph.step - ph.neighbors - ph.density - ph.forces - ph.viscous) / d);
   emit("ph_step", ph.step / d);
   emit("builds", static_cast<double>(sim.neighbor_list_builds() - builds0));
+  // The host's 2-thread speed-up on the FMA chains, before and after the timed steps (ideal 2).
+  emit("host_speedup_before", before.fma_2t / before.fma_1t);
+  emit("host_speedup_after", after.fma_2t / after.fma_1t);
+  emit("host_fma_1t_flops", 0.5 * (before.fma_1t + after.fma_1t));
+  emit("host_triad_speedup_before", before.triad_2t / before.triad_1t);
+  emit("host_triad_speedup_after", after.triad_2t / after.triad_1t);
+  emit("host_triad_1t_Bps", 0.5 * (before.triad_1t + after.triad_1t));
+  emit("host_handoff_ns_before", before.handoff_ns);
+  emit("host_handoff_ns_after", after.handoff_ns);
   const auto& vs = sim.viscous_solve_stats();
   if (vs.solves > vs0.solves)
     emit("cg_per_solve", static_cast<double>(vs.iterations - vs0.iterations) / static_cast<double>(vs.solves - vs0.solves));

@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -228,6 +229,61 @@ void partner_load_rates() {
 }
 
 }  // namespace
+
+HostProbe probe_host() {
+  // Means of 5 short runs (a host that takes a vCPU away now and then shows in the mean, not in the best):
+  // the FMA chains, about 2 ms per run at 100 GFLOP/s, and a triad over 3 x 8 MiB (beyond the two cores'
+  // L2, within a share of L3 or memory, as the flume's list and records are).
+  constexpr int kReps = 5;
+  const long iters = 400'000;
+  const long n = 1L << 20;
+  std::unique_ptr<double[]> a(new double[n]), b(new double[n]), c(new double[n]);
+  for (long i = 0; i < n; ++i) { a[i] = 0; b[i] = 1; c[i] = 2; }
+  const auto fma_mean = [&](int threads) {
+    double sum = 0;
+    for (int r = 0; r < kReps; ++r) sum += all_threads(threads, 1, [&] { return fma_vector_rate(iters); });
+    return sum / kReps;
+  };
+  const auto triad_mean = [&](int threads) {
+    double sum = 0;
+    for (int r = 0; r < kReps; ++r) {
+      const auto t0 = clk::now();
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (long i = 0; i < n; ++i) a[i] = b[i] + 1.5 * c[i];
+      sum += 24.0 * static_cast<double>(n) / std::chrono::duration<double>(clk::now() - t0).count();
+    }
+    return sum / kReps;
+  };
+  // One cache line handed back and forth between the two threads: the one-way latency of a store seen by
+  // the other core (what every barrier and every partner written by the other thread pays).
+  const auto handoff_ns = [] {
+    constexpr long kTrips = 20000;
+    alignas(64) std::atomic<long> flag{0};
+    double ns = 0;
+#pragma omp parallel num_threads(2)
+    {
+      const long me = omp_get_thread_num();
+      if (omp_get_num_threads() == 2) {
+#pragma omp barrier
+        const auto t0 = clk::now();
+        for (long k = me; k < 2 * kTrips; k += 2) {
+          while (flag.load(std::memory_order_acquire) != k) {}
+          flag.store(k + 1, std::memory_order_release);
+        }
+        if (me == 0) ns = 1e9 * std::chrono::duration<double>(clk::now() - t0).count() / (2.0 * kTrips);
+      }
+    }
+    return ns;
+  };
+  HostProbe h;
+  h.handoff_ns = handoff_ns();
+  h.fma_1t = fma_mean(1);
+  h.fma_2t = fma_mean(2);
+  h.triad_1t = triad_mean(1);
+  h.triad_2t = triad_mean(2);
+  if (a[n / 2] < 0) std::puts("");
+  return h;
+}
 
 int child_floor(const std::vector<std::string>& args) {
   int threads = 1;
