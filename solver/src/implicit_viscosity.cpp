@@ -320,7 +320,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     x_padded_[fluid[f]] = Vec3Padded{v[fluid[f]], mus[fluid[f]]};  // mu_j rides with x_j (below)
     if (guess) g_padded_[fluid[f]].v = (*guess)[fluid[f]];
   }
-#pragma omp for schedule(dynamic, 256) reduction(+ : scale2)
+  // (static: a thread assembles the rows the rate pass gave it, whose weights it wrote; see rates_fused.cpp)
+#pragma omp for schedule(static) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];
     // The row's coefficients, their sum (the rounded coefficients: the row sums to m_i as the product

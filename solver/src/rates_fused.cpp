@@ -196,9 +196,8 @@ void Simulation::evaluate_fused(bool viscous) {
   if (viscous) pair_w_.resize(nl_.index.size());
   float* pair_w = pair_w_.data();
 
-  const std::size_t na = active_.size();
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256) reduction(max : mu_max)
-  for (std::size_t a = 0; a < na; ++a) {
+  // One row (active_[a]); returns mu_i, 0 for a wall.
+  const auto row = [&](std::size_t a) __attribute__((always_inline)) -> double {
     const std::size_t i = active_[a];
     const RowOwner o(rec[i].v);
     // The partners: idx[k0 .. k1) of the list, or of this thread's buffer filled by the scan (walls: fluid only).
@@ -249,7 +248,7 @@ void Simulation::evaluate_fused(bool viscous) {
       }
       drho_[i] = lanes::lane_sum(drho);
       acc_pairs_[i] = {0.0f, 0.0f, 0.0f};
-      continue;
+      return 0.0;
     }
     // The rest of the row, compiled twice: with one division shared (same) and without. Inlined by force: when
     // GCC left it a function of its own, the pair loops ran 3.5 times slower (docs/performance.md, session 15).
@@ -285,9 +284,25 @@ void Simulation::evaluate_fused(bool viscous) {
       // Yield stress from this particle's pressure (eq 9), Papanastasiou viscosity (eq 10-11); no cap: the
       // implicit solve takes mu_eq as it is.
       const double mu_i = bingham ? bmc.viscosity(rheology::shear_rate(eps), p_[i]) : mu_newton;
-      mu_max = std::max(mu_max, mu_i);
       mu_[i] = mu_i;  // (no stress kept: the implicit solve takes mu_eq, and nothing reads tau here)
+      return mu_i;
     }
+    return 0.0;
+  };
+  // The fluid rows, then the walls', each split into one contiguous block per thread: the split of
+  // for_each_active(), so a thread takes the rows whose records it wrote in evaluate() and whose state it
+  // advances in step(). Most of a row's partners are its neighbours in the cell order, so they are that
+  // thread's too, and stay in its core's caches. With the two vCPUs far apart (a cache line passed between
+  // them in 250 ns rather than 55: the host does that for minutes at a time, docs/performance.md, session
+  // 18) the dynamic chunks of 256 rows this replaced fetched their partners from the other core: in-process
+  // A/B on the Kato flume, this pass 13-16 % faster there.
+  const std::size_t na = active_.size(), nf = n_fluid_;
+#pragma omp parallel num_threads(threads_) reduction(max : mu_max)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = 0; a < nf; ++a) mu_max = std::max(mu_max, row(a));
+#pragma omp for schedule(static) nowait
+    for (std::size_t a = nf; a < na; ++a) row(a);
   }
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;
