@@ -468,7 +468,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
       if (jacobi) {
         // One walk of the rows instead of two; z = D^-1 r is not stored: the new direction below takes it
-        // from r again, by the same expression (the same bits as from a stored z). 6-7 % off the CG loop of
+        // from r again, by the same expression (the same bits as from a stored z). 5-10 % off the CG loop of
         // the Kato preview (in-process A/B, docs/performance.md, session 18).
         double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
         for (std::size_t f = lo; f < hi; ++f) {
