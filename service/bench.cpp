@@ -174,18 +174,20 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
   std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor (rates in p-steps/s) ==\n");
   std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), both at the same thread count;\n"
               "       'scalar' uses the one-lane FMA rate (for comparison: the pair loops are AVX-512 code). Water cases only.\n");
-  std::printf("host_2t: the host's 2-thread speed-up on the FMA chains, before and after the 2-thread case's timed\n"
-              "       steps (ideal 2.00; below it the two vCPUs were not two free cores, and eff_2t falls with it).\n");
-  std::printf("%-26s %6s %9s %8s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %9s\n", "case", "eff_2t", "host_2t", "B/p 1t",
+  std::printf("handoff: the one-way latency (ns) of a cache line passed between the two threads, before and after\n"
+              "       the 2-thread case's timed steps: about 55 with the host's two vCPUs near each other, 220-330 with\n"
+              "       them far apart, where eff_2t falls (docs/performance.md, session 18). The FMA and triad speed-ups\n"
+              "       on 2 threads are the child's @host_speedup_* and @host_triad_speedup_* figures.\n");
+  std::printf("%-26s %6s %9s %8s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %9s\n", "case", "eff_2t", "handoff", "B/p 1t",
               "B/p 2t", "+out 2t", "flop/p-st", "B/p-st", "floor 1t", "meas 1t", "x", "floor 2t", "meas 2t", "x",
               "scalar 2t");
   for (const auto& c : cases) {
     const Figures &a = c.t[0], &b = c.t[1];
     if (get(a, "rc") != 0 || get(b, "rc") != 0) continue;
     const double n = get(b, "particles");
-    std::printf("%-26s %5.0f%% %4.2f %4.2f %8.0f %8.0f %8.0f", c.name.c_str(),
-                100 * get(a, "step_s") / get(b, "step_s") / 2, get(b, "host_speedup_before"),
-                get(b, "host_speedup_after"), get(a, "bytes_per_particle"), get(b, "bytes_per_particle"),
+    std::printf("%-26s %5.0f%% %4.0f %4.0f %8.0f %8.0f %8.0f", c.name.c_str(),
+                100 * get(a, "step_s") / get(b, "step_s") / 2, get(b, "host_handoff_ns_before"),
+                get(b, "host_handoff_ns_after"), get(a, "bytes_per_particle"), get(b, "bytes_per_particle"),
                 get(b, "bytes_per_particle_output"));
     if (c.args[0] != "dambreak" || get(floor[1], "triad_best_Bps") <= 0) {  // the count covers inviscid water only
       std::printf(" %9s %7s %9s %9s %6s %9s %9s\n", "-", "-", "-", fmt_m(n / get(a, "step_s")).c_str(), "", "-",

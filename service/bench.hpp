@@ -26,9 +26,10 @@ struct OpCount {
 OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_entries, double fluid,
                  double wall);
 
-// What the host gives this VM at the moment: the FMA chains' rate on one thread and on two at once. The two
-// vCPUs are not always two free cores: the 2-thread rate has been seen anywhere from 1.1 to 2.0 times the
-// 1-thread one within the hour, and a case's parallel efficiency moves with it (docs/performance.md,
+// What the host gives this VM at the moment: the FMA chains' and a triad's rates on one thread and on two at
+// once, and how long a cache line takes to pass from one thread to the other. The host sometimes runs the
+// two vCPUs far apart for minutes: the handoff then takes about 250 ns instead of 55, the 2-thread Kato
+// preview runs 40-70 % slower, and the FMA and triad speed-ups do not change (docs/performance.md,
 // session 18). measure() probes before and after its timed steps.
 struct HostProbe {
   double fma_1t = 0, fma_2t = 0;      // flop/s
