@@ -196,9 +196,8 @@ void Simulation::evaluate_fused(bool viscous) {
   if (viscous) pair_w_.resize(nl_.index.size());
   float* pair_w = pair_w_.data();
 
-  // One row (active_[a]); returns mu_i, 0 for a wall.
-  const auto row = [&](std::size_t a) __attribute__((always_inline)) -> double {
-    const std::size_t i = active_[a];
+  // Particle i's row; returns mu_i, 0 for a wall.
+  const auto row = [&](std::size_t i) __attribute__((always_inline)) -> double {
     const RowOwner o(rec[i].v);
     // The partners: idx[k0 .. k1) of the list, or of this thread's buffer filled by the scan (walls: fluid only).
     const std::uint32_t* idx = list;
@@ -289,21 +288,16 @@ void Simulation::evaluate_fused(bool viscous) {
     }
     return 0.0;
   };
-  // The fluid rows, then the walls', each split into one contiguous block per thread: the split of
-  // for_each_active(), so a thread takes the rows whose records it wrote in evaluate() and whose state it
-  // advances in step(). Most of a row's partners are its neighbours in the cell order, so they are that
-  // thread's too, and stay in its core's caches. With the two vCPUs far apart (a cache line passed between
-  // them in 250 ns rather than 55: the host does that for minutes at a time, docs/performance.md, session
-  // 18) the dynamic chunks of 256 rows this replaced fetched their partners from the other core: in-process
-  // A/B on the Kato flume, this pass 13-16 % faster there.
-  const std::size_t na = active_.size(), nf = n_fluid_;
+  // The fluid rows, then the walls', each split into one contiguous block per thread by for_each_active(),
+  // so a thread takes the rows whose records it wrote in evaluate() and whose state it advances in step().
+  // Most of a row's partners are its neighbours in the cell order, so they are that thread's too, and stay
+  // in its core's caches. With the two vCPUs far apart (a cache line passed between them in 250 ns rather
+  // than 55: the host does that for minutes at a time, docs/performance.md, session 18) the dynamic chunks
+  // of 256 rows this replaced fetched their partners from the other core: in-process A/B on the Kato
+  // flume, this pass 13-16 % faster there. (Both lambdas inlined by force: without it the pass ran 13 %
+  // slower.)
 #pragma omp parallel num_threads(threads_) reduction(max : mu_max)
-  {
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = 0; a < nf; ++a) mu_max = std::max(mu_max, row(a));
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = nf; a < na; ++a) row(a);
-  }
+  for_each_active([&](std::size_t i) __attribute__((always_inline)) { mu_max = std::max(mu_max, row(i)); });
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;
   mu_max_ = mu_max;
