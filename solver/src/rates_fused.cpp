@@ -91,7 +91,9 @@ template <bool Periodic>
 struct PairTerms {
   F16 dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, fj, drho, diffusion, ax, ay, az;
 };
-template <bool Periodic, bool Same>
+// Diffuse: density diffusion on (delta > 0); off, the term is neither computed nor summed (a scene pays only
+// for what it uses: the dam breaks run without it).
+template <bool Periodic, bool Same, bool Diffuse>
 [[gnu::always_inline]] inline PairTerms fluid_pair(const PassConstants& k, const RowOwner& o, const float* B) {
   PairTerms t;
   t.dx = axis_delta<Periodic>(o.x, field(B, kX), k.Lx);
@@ -106,9 +108,13 @@ template <bool Periodic, bool Same>
   t.fj = field(B, kFluid);
   t.drho = mj * (t.vx * t.gx + t.vy * t.gy + t.vz * t.gz);
   // Diffusion on fluid pairs only: psi_ij . grad W, psi = 2 (rho_ji - rho_ji^H) x_ji / (r^2 + eta^2).
-  const F16 drho_dyn = (field(B, kRhoDev) - o.drho) - (k.upx * t.dx + k.upy * t.dy + k.upz * t.dz);
   t.inv_e = 1.0f / (r2 + k.eta2);
-  t.diffusion = -t.fj * drho_dyn * F * r2 * t.inv_e * field(B, kVol);  // fluid pairs: V_j = m_j / rho_j
+  if constexpr (Diffuse) {
+    const F16 drho_dyn = (field(B, kRhoDev) - o.drho) - (k.upx * t.dx + k.upy * t.dy + k.upz * t.dz);
+    t.diffusion = -t.fj * drho_dyn * F * r2 * t.inv_e * field(B, kVol);  // fluid pairs: V_j = m_j / rho_j
+  } else {
+    t.diffusion = F16{};
+  }
   const F16 vr = t.vx * t.dx + t.vy * t.dy + t.vz * t.dz;
   F16 inv_av;
   if constexpr (Same) inv_av = t.inv_e;
@@ -127,12 +133,13 @@ enum Sum : std::size_t { kDrho = 0, kDiffusion, kAx, kAy, kAz, kGxx, kInviscidSu
 
 // The viscous row's pair: fluid_pair()'s terms, the velocity gradient's (eq 26-28) and the pair weight of
 // the implicit solve (implicit_viscosity.hpp), which this pass has every factor of at hand.
-template <bool Periodic, bool Same>
+template <bool Periodic, bool Same, bool Diffuse>
 [[gnu::always_inline]] inline F16 viscous_pair(const PassConstants& k, const RowOwner& o, const float* B,
                                                 F16 (&acc)[kViscousSums]) {
   constexpr float beta_max = 1.5f;  // physics::no_slip_ratio
-  const PairTerms t = fluid_pair<Periodic, Same>(k, o, B);
-  acc[kDrho] += t.drho; acc[kDiffusion] += t.diffusion; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
+  const PairTerms t = fluid_pair<Periodic, Same, Diffuse>(k, o, B);
+  acc[kDrho] += t.drho; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
+  if constexpr (Diffuse) acc[kDiffusion] += t.diffusion;
   // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
   const F16 nx = field(B, kNx), ny = field(B, kNy), nz = field(B, kNz), depth = field(B, kDepth);
   const F16 d_i = nx * t.dx + ny * t.dy + nz * t.dz - depth;
@@ -184,6 +191,7 @@ void Simulation::evaluate_fused(bool viscous) {
                         f(av.alpha * c0_), f(av.beta), f(av.epsilon * hd * hd)};
   const bool same_eps = k.av_eps == k.eta2;
   const double dd_coef = 2.0 * cfg_.density_diffusion.delta * hd * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
+  const bool diffusion_on = dd_coef != 0;
   const double mu_newton = cfg_.material.viscosity;
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const rheology::BinghamMohrCoulomb& bmc = cfg_.material.bingham;
@@ -249,16 +257,17 @@ void Simulation::evaluate_fused(bool viscous) {
       acc_pairs_[i] = {0.0f, 0.0f, 0.0f};
       return 0.0;
     }
-    // The rest of the row, compiled twice: with one division shared (same) and without. Inlined by force: when
-    // GCC left it a function of its own, the pair loops ran 3.5 times slower (docs/performance.md, session 15).
+    // The rest of the row, compiled four times: with one division shared (same) and without, with density
+    // diffusion and without. Inlined by force: when GCC left it a function of its own, the pair loops ran 3.5
+    // times slower (docs/performance.md, session 15).
     float sum[kViscousSums];
-    const auto row_sums = [&](auto same) __attribute__((always_inline)) {
-      constexpr bool Same = decltype(same)::value;
+    const auto row_sums = [&](auto same, auto diffuse) __attribute__((always_inline)) {
+      constexpr bool Same = decltype(same)::value, Diffuse = decltype(diffuse)::value;
       if (viscous) {
         F16 acc[kViscousSums] = {};
         for (std::uint32_t q = 0; q < n_row; q += 16) {
           const std::uint32_t n = load_block(q);
-          const F16 w = viscous_pair<Periodic, Same>(k, o, B, acc);
+          const F16 w = viscous_pair<Periodic, Same, Diffuse>(k, o, B, acc);
           lanes::store_first(pair_w + k0 + q, w, n);  // the weights for the solve (float there too)
         }
         lanes::lane_sums(acc, sum);
@@ -266,14 +275,19 @@ void Simulation::evaluate_fused(bool viscous) {
         F16 acc[kInviscidSums] = {};
         for (std::uint32_t q = 0; q < n_row; q += 16) {
           load_block(q);
-          const PairTerms t = fluid_pair<Periodic, Same>(k, o, B);
-          acc[kDrho] += t.drho; acc[kDiffusion] += t.diffusion; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
+          const PairTerms t = fluid_pair<Periodic, Same, Diffuse>(k, o, B);
+          acc[kDrho] += t.drho; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
+          if constexpr (Diffuse) acc[kDiffusion] += t.diffusion;
         }
         lanes::lane_sums(acc, sum);
       }
     };
-    if (same_eps) row_sums(std::true_type{});
-    else row_sums(std::false_type{});
+    const auto with_eps = [&](auto diffuse) __attribute__((always_inline)) {
+      if (same_eps) row_sums(std::true_type{}, diffuse);
+      else row_sums(std::false_type{}, diffuse);
+    };
+    if (diffusion_on) with_eps(std::true_type{});
+    else with_eps(std::false_type{});
     drho_[i] = double{sum[kDrho]} + dd_coef * double{sum[kDiffusion]};
     acc_pairs_[i] = {sum[kAx], sum[kAy], sum[kAz]};  // gravity is added where it is read (accel())
     if (viscous) {
