@@ -172,15 +172,17 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
     }
 
   std::printf("\n== Parallel efficiency, peak memory (VmHWM - VmRSS at start, per particle), floor (rates in p-steps/s) ==\n");
-  std::printf("floor: time per step >= max(flops / FMA peak, bytes / triad bandwidth), both at the same thread count;\n"
-              "       'scalar' uses the one-lane FMA rate (for comparison: the pair loops are AVX-512 code). Water cases only.\n");
+  std::printf("floor: time per step >= max(pair flops / float FMA peak + particle flops / double FMA peak,\n"
+              "       bytes / triad bandwidth), all at the same thread count; fl/by 2t: the two bounds on 2 threads, ms;\n"
+              "       'scalar' uses the one-lane double FMA rate for all flops (for comparison: the pair loops are\n"
+              "       16-lane float code). Water cases only.\n");
   std::printf("handoff: the one-way latency (ns) of a cache line passed between the two threads, before and after\n"
               "       the 2-thread case's timed steps: about 55 with the host's two vCPUs near each other, 220-330 with\n"
               "       them far apart, where eff_2t falls (docs/performance.md, session 18). The FMA and triad speed-ups\n"
               "       on 2 threads are the child's @host_speedup_* and @host_triad_speedup_* figures.\n");
-  std::printf("%-26s %6s %9s %8s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %9s\n", "case", "eff_2t", "handoff", "B/p 1t",
+  std::printf("%-26s %6s %9s %8s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %11s %9s\n", "case", "eff_2t", "handoff", "B/p 1t",
               "B/p 2t", "+out 2t", "flop/p-st", "B/p-st", "floor 1t", "meas 1t", "x", "floor 2t", "meas 2t", "x",
-              "scalar 2t");
+              "fl/by 2t", "scalar 2t");
   for (const auto& c : cases) {
     const Figures &a = c.t[0], &b = c.t[1];
     if (get(a, "rc") != 0 || get(b, "rc") != 0) continue;
@@ -196,13 +198,17 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
     }
     const auto ops = bench::step_ops(get(b, "pairs_ff"), get(b, "pairs_fw"), get(b, "pairs_wf"), get(b, "list_entries"),
                                      get(b, "fluid"), get(b, "active_boundary"));
-    std::printf(" %9.0f %7.0f", ops.flops / n, ops.bytes / n);
+    std::printf(" %9.0f %7.0f", ops.flops() / n, ops.bytes / n);
+    const auto flop_s = [&](const Figures& f) {
+      return ops.flops_float / get(f, "fma_float_flops") + ops.flops_double / get(f, "fma_vector_flops");
+    };
     for (int k = 0; k < 2; ++k) {
-      const double fl = std::max(ops.flops / get(floor[k], "fma_vector_flops"), ops.bytes / get(floor[k], "triad_best_Bps"));
+      const double fl = std::max(flop_s(floor[k]), ops.bytes / get(floor[k], "triad_best_Bps"));
       const double m = get(c.t[k], "step_s");
       std::printf(" %9s %9s %6.1f", fmt_m(n / fl).c_str(), fmt_m(n / m).c_str(), m / fl);
     }
-    const double fs = std::max(ops.flops / get(floor[1], "fma_scalar_flops"), ops.bytes / get(floor[1], "triad_best_Bps"));
+    std::printf(" %5.2f/%5.2f", 1e3 * flop_s(floor[1]), 1e3 * ops.bytes / get(floor[1], "triad_best_Bps"));
+    const double fs = std::max(ops.flops() / get(floor[1], "fma_scalar_flops"), ops.bytes / get(floor[1], "triad_best_Bps"));
     std::printf(" %9s\n", fmt_m(n / fs).c_str());
   }
 }
@@ -256,13 +262,14 @@ int cmd_bench(const std::vector<std::string>& args) {
 
   Figures floor[2];
   if (want("floor")) {
-    std::printf("\n== Floor kernels (best of repeats) ==\n%3s %14s %14s %16s %16s %5s\n", "thr", "triad GB/s",
-                "(median)", "FMA GFLOP/s", "scalar GFLOP/s", "load");
+    std::printf("\n== Floor kernels (best of repeats) ==\n%3s %14s %14s %16s %16s %16s %5s\n", "thr", "triad GB/s",
+                "(median)", "FMA GFLOP/s", "float GFLOP/s", "scalar GFLOP/s", "load");
     for (int t = 1; t <= 2; ++t) {
       floor[t - 1] = child({"floor", "--threads", std::to_string(t)});
       const Figures& f = floor[t - 1];
-      std::printf("%3d %14.1f %14.1f %16.1f %16.1f %5.2f\n", t, get(f, "triad_best_Bps") / 1e9, get(f, "triad_median_Bps") / 1e9,
-                  get(f, "fma_vector_flops") / 1e9, get(f, "fma_scalar_flops") / 1e9, get(f, "load"));
+      std::printf("%3d %14.1f %14.1f %16.1f %16.1f %16.1f %5.2f\n", t, get(f, "triad_best_Bps") / 1e9,
+                  get(f, "triad_median_Bps") / 1e9, get(f, "fma_vector_flops") / 1e9, get(f, "fma_float_flops") / 1e9,
+                  get(f, "fma_scalar_flops") / 1e9, get(f, "load"));
     }
     std::printf("partner loads, 1 thread, ns per list entry (snowsph/partner_loads.hpp): 16 float fields by gathers\n"
                 "%.2f, by record copy %.2f; 3-vector product by gathers %.2f, padded %.2f\n",

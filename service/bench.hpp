@@ -18,8 +18,11 @@ int child_floor(const std::vector<std::string>& args);     // STREAM triad and F
 
 // The operation count of one particle-step of our evaluation (bench_floor.cpp; derived there from the loops).
 struct OpCount {
-  double flops = 0;  // floating-point operations (+ - * / sqrt, an FMA counts 2)
+  // Floating-point operations (+ - * / sqrt, an FMA counts 2): the pair loops' run in float, 16 lanes wide
+  // (rates_fused.cpp), the per-particle loops' in double; each is bounded by its own FMA rate.
+  double flops_float = 0, flops_double = 0;
   double bytes = 0;  // bytes that must come from memory at least once (streams; neighbour data assumed cached)
+  double flops() const { return flops_float + flops_double; }
 };
 // One step (two evaluations, integration, checks) given the directed pairs within 2h per class: fluid i with
 // fluid j, fluid i with wall j, wall i with fluid j; list entries (with the skin) and particle counts.

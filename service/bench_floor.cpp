@@ -29,27 +29,39 @@ OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_
                  double wall) {
   // Flops per directed pair within 2h and evaluation, inviscid water without density diffusion (the dam
   // break's configuration), an FMA counted as 2, sqrt and division as 1 each. One walk of the list per
-  // evaluation (solver/src/rates_fused.cpp):
+  // evaluation (solver/src/rates_fused.cpp), in float:
   //  fluid i: d = xi - xj 3, r2 5, sqrt 1, F(r) 6 (R = r/h 1; 7/8 of the pairs lie in the outer shell
   //    1 <= R < 2 with 5 more, 1/8 inside with 3 more), grad W = F d 3, vij 3, drho += m vij.gradW 7, pair
   //    mean density 2, v.r 5, the viscosity term for approaching pairs 8 (half the pairs: 4),
   //    a -= m (Pi/rho2 + Pj/rho2 + Pi_ij) grad W 9 = 48;
   //  wall i (continuity only): d, r2, sqrt, F, grad W 18, vij 3, drho 7 = 28.
   constexpr double kFluidPair = 48, kWallPair = 28;
-  // Per particle and step: fluid 86 (equation of state 9 per evaluation, the pass's epilogue 5, the time
-  // step's norms 12, predictor 14, corrector 28, check 1, list-age check 8); wall 28 (EOS, epilogue, density).
+  // Per particle and step, in double: fluid 86 (equation of state 9 per evaluation, the pass's epilogue 5,
+  // the time step's norms 12, predictor 14, corrector 28, check 1, list-age check 8); wall 28 (EOS, epilogue,
+  // density).
   constexpr double kFluid = 86, kWall = 28;
   OpCount c;
-  c.flops = 2 * kFluidPair * (pairs_ff + pairs_fw) + 2 * kWallPair * pairs_wf + kFluid * fluid + kWall * wall;
+  c.flops_float = 2 * kFluidPair * (pairs_ff + pairs_fw) + 2 * kWallPair * pairs_wf;
+  c.flops_double = kFluid * fluid + kWall * wall;
   // Bytes streamed per step, counting each array a loop touches once per loop (a neighbour's data is reused
-  // from cache: particles are stored in cell order) and writes once (no write-allocate):
+  // from cache: particles are stored in cell order; so is a particle's own record, which its partners read
+  // too) and writes once (no write-allocate), a loop's index array included:
   //  the list: 4 B per entry (with the skin) and 4 B offset, read once per evaluation (2 reads a step);
   //    list_entries is the total, split here in proportion to the entries that are fluid-owned
   //    (pairs_ff + pairs_fw);
-  //  per fluid particle 826 B: EOS 37 x 2, the pass 118 x 2 (x, v, rho, m, rho_eff, P/rho^2, the fluid mask
-  //    read, drho and a written), time step 52, predictor 205, corrector 149, list-age check 49, state check
-  //    61; per wall particle 430 B likewise.
-  c.bytes = 2 * 4 * (list_entries + fluid + wall) + 826 * fluid + 430 * wall;
+  //  per fluid particle 964 B:
+  //    per evaluation (x 2): the equation of state and the records (rates.cpp) 134 (index 4, rho 8, kind 1,
+  //      x 24, v 24, m 8, passive 1, the 64-B record written); the pass 89 (record 64, offset 4, passive 1,
+  //      drho 8 and the 12-B float acceleration written);
+  //    per step: the time step 40 (index 4, v 24, acceleration 12), predictor 196 (rho, rho0 and drho 36 with
+  //      the index; index 4, x and v read and written 96, x0 and v0 written 48, acceleration 12), corrector
+  //      141 (29; 112), state check 61 (index 4, rho 8, kind 1, x 24, v 24), the list-age check twice 2 x 40
+  //      (index 4, x 24, the float x at the build 12);
+  //  per active wall particle 556 B: per evaluation the EOS 150 (index 4, rho 8, kind 1, passive 1, m 8, the
+  //    record's line read and written 128: four of its fields change) and the pass 89 (as fluid); per step
+  //    predictor 36, corrector 29, check 13.
+  //  (Sessions 3-18 counted 826 and 430 B, from the loops as they were before the float records.)
+  c.bytes = 2 * 4 * (list_entries + fluid + wall) + 964 * fluid + 556 * wall;
   return c;
 }
 
@@ -88,6 +100,48 @@ double fma_vector_rate(long iters) {
   for (int c = 0; c < kChains; ++c) acc[c] = 1.0 + 1e-3 * c;
   for (long k = 0; k < iters; ++k)
     for (int c = 0; c < kChains; ++c) acc[c] = std::fma(acc[c], 0.999999999, 1e-9);
+  for (int c = 0; c < kChains; ++c) sum += acc[c];
+  constexpr int lanes = 1;
+#endif
+  const double s = std::chrono::duration<double>(clk::now() - t0).count();
+  if (sum == 42.0) std::puts("");  // keeps the chains alive
+  return 2.0 * lanes * kChains * static_cast<double>(iters) / s;
+}
+
+// The same chains in float: what the pair loops, which run 16 floats wide, can reach (twice the double rate
+// on AVX-512).
+double fma_float_rate(long iters) {
+  const auto t0 = clk::now();
+  double sum = 0;
+#if defined(__AVX512F__)
+  __m512 acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = _mm512_set1_ps(1.0f + 1e-3f * static_cast<float>(c));
+  const __m512 a = _mm512_set1_ps(0.9999999f), b = _mm512_set1_ps(1e-7f);
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = _mm512_fmadd_ps(acc[c], a, b);
+  alignas(64) float out[16];
+  for (int c = 0; c < kChains; ++c) {
+    _mm512_store_ps(out, acc[c]);
+    for (float x : out) sum += x;
+  }
+  constexpr int lanes = 16;
+#elif defined(__AVX2__) && defined(__FMA__)
+  __m256 acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = _mm256_set1_ps(1.0f + 1e-3f * static_cast<float>(c));
+  const __m256 a = _mm256_set1_ps(0.9999999f), b = _mm256_set1_ps(1e-7f);
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = _mm256_fmadd_ps(acc[c], a, b);
+  alignas(32) float out[8];
+  for (int c = 0; c < kChains; ++c) {
+    _mm256_store_ps(out, acc[c]);
+    for (float x : out) sum += x;
+  }
+  constexpr int lanes = 8;
+#else
+  float acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = 1.0f + 1e-3f * static_cast<float>(c);
+  for (long k = 0; k < iters; ++k)
+    for (int c = 0; c < kChains; ++c) acc[c] = std::fma(acc[c], 0.9999999f, 1e-7f);
   for (int c = 0; c < kChains; ++c) sum += acc[c];
   constexpr int lanes = 1;
 #endif
@@ -310,6 +364,7 @@ int child_floor(const std::vector<std::string>& args) {
   emit("triad_median_Bps", median(std::vector<double>(rates.begin() + 2, rates.end())));
   const long iters = 20'000'000;  // about 0.1 s per thread at 100 GFLOP/s
   emit("fma_vector_flops", all_threads(threads, 5, [&] { return fma_vector_rate(iters); }));
+  emit("fma_float_flops", all_threads(threads, 5, [&] { return fma_float_rate(iters); }));
   emit("fma_scalar_flops", all_threads(threads, 5, [&] { return fma_scalar_rate(iters / 4); }));
   if (threads == 1) partner_load_rates();
   return 0;
