@@ -179,33 +179,43 @@ Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
     });
   }
   const std::size_t nf = P.size();
-  std::unordered_set<PointKey, PointKeyHash> seen;
-  const double q = 1e-3 * cfg.dx;
-  for (const auto& w : geo.walls)
-    wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p, const Vec3& n, double d) {
-      if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second) {
-        P.add(p, Vec3{}, cfg.rho0, m, w.kind);
-        P.wall_normal.back() = n;
-        P.wall_depth.back() = d;
-      }
-    });
+  {
+    std::unordered_set<PointKey, PointKeyHash> seen;  // (freed before the search below: 20 MB at 10^6)
+    const double q = 1e-3 * cfg.dx;
+    for (const auto& w : geo.walls)
+      wall_points(w, cfg, geo.boundary_layers, geo.boundary_layer_spacing, [&](const Vec3& p, const Vec3& n, double d) {
+        if (seen.insert({std::llround(p.x / q), std::llround(p.y / q), std::llround(p.z / q)}).second) {
+          P.add(p, Vec3{}, cfg.rho0, m, w.kind);
+          P.wall_normal.back() = n;
+          P.wall_depth.back() = d;
+        }
+      });
+  }
   if (nf == 0 || nf == P.size()) return P;
 
   // Boundary particles within reach of fluid start at the hydrostatic density under the highest fluid
   // surface they see, so the wall already carries the fluid's weight at t = 0.
   Box grid = cfg.domain;
   NeighborhoodSearch ns(2.0 * cfg.h(), grid, {false, false, false}, cfg.dim);
+  // Only the walls in reach of fluid (mark_reachable: a fluid point in the 3^dim cells around) are binned
+  // and searched, and only they get a list; the fluid is binned as their candidates and gets none. The list
+  // is then those walls' partners, wall or fluid, and the fluid's are picked out (fluid comes first in P).
+  // The search used to list the fluid's rows too, to take the walls' lists as their transpose: at 10^6
+  // particles 94 10^6 entries, 376 MB, most of the peak memory of a run (docs/performance.md, session 19);
+  // searching every wall listed every wall-wall pair (8.4 10^6 entries, 34 MB, on the Kato flume).
+  std::vector<std::uint8_t> fluid(P.size(), 0), binned, wanted(P.size(), 0);
+  std::fill(fluid.begin(), fluid.begin() + static_cast<std::ptrdiff_t>(nf), 1);
   ns.update(P.x);
-  // The walls passive: only the fluid is searched, and each wall's list is its fluid partners (searching the
-  // walls themselves had listed every wall-wall pair too: 8.4 10^6 entries, 34 MB, on the Kato flume).
+  ns.mark_reachable(P.x, fluid, binned);
+  for (std::size_t i = nf; i < P.size(); ++i) wanted[i] = binned[i];
+  ns.update(P.x, &binned);
   NeighborList nl;
-  std::vector<std::uint8_t> passive(P.size(), 0);
-  std::fill(passive.begin() + static_cast<std::ptrdiff_t>(nf), passive.end(), 1);
   ns.set_keep_limit(0);  // (a one-off search on one thread: not worth the buffer)
-  ns.find_neighbors(P.x, nl, 1, nullptr, &passive);
+  ns.find_neighbors(P.x, nl, 1, &wanted);
   for (std::size_t i = nf; i < P.size(); ++i) {
     double s = -1e300;
-    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k) s = std::max(s, surface[nl.index[k]]);
+    for (auto k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
+      if (nl.index[k] < nf) s = std::max(s, surface[nl.index[k]]);
     if (s > -1e299) P.rho[i] = hydrostatic_density(cfg, s - dot(up, P.x[i]));
   }
   return P;
