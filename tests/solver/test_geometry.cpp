@@ -2,6 +2,8 @@
 // boxes, no duplicates, and count_particles() agreeing with build_particles().
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <tuple>
 
@@ -138,4 +140,40 @@ TEST(Geometry, SharedPositionsAreNotDoubled) {
   g.walls.push_back(t);
   g.walls.push_back(t);  // the same tank twice
   EXPECT_EQ(build_particles(c, g).size(), count_particles(c, {{}, {t}, 2, 0.5}).boundary);
+}
+
+// A wall particle within 2h of fluid starts at the density under the highest fluid surface among its fluid
+// partners within 2h (brute force here; build_particles() searches only the walls in reach of fluid), and
+// any other wall at rho0. Two blocks with different tops, so the maximum matters.
+TEST(Geometry, WallsStartAtTheHydrostaticDensityOfTheFluidTheyTouch) {
+  const SolverConfig c = config(3);
+  Geometry g;
+  g.blocks.push_back({{{0, 0, 0}, {0.6, 0.6, 0.5}}, {}, true});
+  g.blocks.push_back({{{0.6, 0, 0}, {1.2, 0.6, 0.8}}, {}, true});
+  Wall t;
+  t.box = {{0, 0, 0}, {1.2, 0.6, 1.0}};
+  g.walls.push_back(t);
+  const Particles P = build_particles(c, g);
+  const double r2 = 4 * c.h() * c.h();
+  std::size_t touching = 0, free = 0;
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    if (P.is_fluid(i)) continue;
+    double top = -1e300;
+    for (std::size_t j = 0; j < P.size(); ++j) {
+      if (!P.is_fluid(j)) continue;
+      const Vec3 d = P.x[i] - P.x[j];
+      if (dot(d, d) < r2) top = std::max(top, P.x[j].x < 0.6 ? 0.5 : 0.8);
+    }
+    double expected = c.rho0;
+    if (top > -1e299) {
+      ++touching;
+      const double depth = top - P.x[i].z;
+      if (depth > 0) expected = c.rho0 * std::pow(1.0 + c.rho0 * 9.81 * depth / c.tait_B(), 1.0 / c.gamma);
+    } else {
+      ++free;
+    }
+    EXPECT_DOUBLE_EQ(P.rho[i], expected) << "wall particle at " << P.x[i].x << ", " << P.x[i].y << ", " << P.x[i].z;
+  }
+  EXPECT_GT(touching, 100u);
+  EXPECT_GT(free, 100u);  // the side walls above z = 0.8 + 2h
 }
