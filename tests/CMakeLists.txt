@@ -20,6 +20,7 @@ add_executable(test_solver
   solver/test_verification.cpp
   solver/test_stability.cpp
   solver/test_partner_loads.cpp
+  solver/test_work_split.cpp
 )
 target_link_libraries(test_solver PRIVATE snowsph_io GTest::gtest_main)
 # test_snapshots.cpp reopens snapshots.h5 with the HDF5 C API.

@@ -177,7 +177,7 @@ void Simulation::evaluate_fused(bool viscous) {
   // The pair loops run in float, 16 lanes wide, on the float records (partner_loads.hpp); each particle's
   // sums leave them as float and are finished in double. Positions are absolute in float, so a pair's
   // separation carries an error of about 1e-7 m on the 5-m flume (ulp at 4 m: 4.8e-7 m), against h = 0.013
-  // m; velocities of 6e-8 relative. docs/performance.md, session 10, gives what it does to the validation.
+  // m; velocities of 6e-8 relative. docs/performance-log.md, session 10, gives what it does to the validation.
   const double hd = kernel_.h();
   const double rho0 = cfg_.rho0;
   const double g_mag = cfg_.g_magnitude();
@@ -227,7 +227,7 @@ void Simulation::evaluate_fused(bool viscous) {
     // records this evaluation wrote (a scan buffer's leftovers are earlier rows' partners, records as finite).
     // Without this, each row's last n_row % 16 partners went through a scalar remainder loop at a sixteenth
     // of the speed: on the Kato flume about a tenth of a fluid row (66 entries) and all of a wall's (9);
-    // docs/performance.md, sessions 14 and 17. Only a block that would read past the end of the list takes
+    // docs/performance-log.md, sessions 14 and 17. Only a block that would read past the end of the list takes
     // a copy of its entries, padded with the row's last.
     alignas(64) float B[16 * detail::kRecord];
     const auto load_block = [&](std::uint32_t q) __attribute__((always_inline)) {
@@ -259,7 +259,7 @@ void Simulation::evaluate_fused(bool viscous) {
     }
     // The rest of the row, compiled four times: with one division shared (same) and without, with density
     // diffusion and without. Inlined by force: when GCC left it a function of its own, the pair loops ran 3.5
-    // times slower (docs/performance.md, session 15).
+    // times slower (docs/performance-log.md, session 15).
     float sum[kViscousSums];
     const auto row_sums = [&](auto same, auto diffuse) __attribute__((always_inline)) {
       constexpr bool Same = decltype(same)::value, Diffuse = decltype(diffuse)::value;
@@ -306,12 +306,21 @@ void Simulation::evaluate_fused(bool viscous) {
   // so a thread takes the rows whose records it wrote in evaluate() and whose state it advances in step().
   // Most of a row's partners are its neighbours in the cell order, so they are that thread's too, and stay
   // in its core's caches. With the two vCPUs far apart (a cache line passed between them in 250 ns rather
-  // than 55: the host does that for minutes at a time, docs/performance.md, session 18) the dynamic chunks
+  // than 55: the host does that for minutes at a time, docs/performance-log.md, session 18) the dynamic chunks
   // of 256 rows this replaced fetched their partners from the other core: in-process A/B on the Kato
   // flume, this pass 13-16 % faster there. (Both lambdas inlined by force: without it the pass ran 13 %
-  // slower.)
+  // slower.) Each thread's time here moves the blocks' cuts (work_split.hpp): when the host runs one vCPU
+  // slower, the faster thread takes more rows, in this loop and in every loop over for_each_active().
+  bool whole_team = true;
 #pragma omp parallel num_threads(threads_) reduction(max : mu_max)
-  for_each_active([&](std::size_t i) __attribute__((always_inline)) { mu_max = std::max(mu_max, row(i)); });
+  {
+    const double t0 = omp_get_wtime();
+    for_each_active([&](std::size_t i) __attribute__((always_inline)) { mu_max = std::max(mu_max, row(i)); });
+    const int t = omp_get_thread_num();
+    if (omp_get_num_threads() == threads_) busy_[static_cast<std::size_t>(t)] = omp_get_wtime() - t0;
+    else if (t == 0) whole_team = false;  // (a smaller team: equal blocks, no timing)
+  }
+  if (whole_team) split_.rebalance(busy_.data());
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;
   mu_max_ = mu_max;

@@ -63,6 +63,8 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
       scan_(2.0 * cfg.h()),
       P_(std::move(initial)),
       threads_(std::max(1, threads)),
+      split_(threads_),
+      busy_(static_cast<std::size_t>(threads_), 0.0),
       B_(cfg.tait_B()),
       c0_(cfg.c0()) {
   if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
@@ -296,12 +298,12 @@ bool Simulation::step() {
   // Time step from the rates at t^n.
   double vmax = 0, amax = 0;
   const std::size_t nf = fluid_idx_.size();
-#pragma omp parallel for num_threads(threads_) reduction(max : vmax, amax)
-  for (std::size_t f = 0; f < nf; ++f) {
+#pragma omp parallel num_threads(threads_) reduction(max : vmax, amax)
+  for_each_fluid_slot([&](std::size_t f) {
     const std::size_t i = fluid_idx_[f];
     vmax = std::max(vmax, norm(P_.v[i]));
     amax = std::max(amax, norm(accel(i)));
-  }
+  });
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
   // The largest viscosity at t^n (mu_eq is at most the cap); the implicit treatment has no viscous bound.
@@ -330,13 +332,12 @@ bool Simulation::step() {
       rho0_[i] = P_.rho[i];
       P_.rho[i] = rho0_[i] + hdt * drho_[i];
     });
-#pragma omp for schedule(static) nowait
-    for (std::size_t f = 0; f < nf; ++f) {
+    for_each_fluid_slot([&](std::size_t f) {
       const std::size_t i = fluid_idx_[f];
       x0_[f] = P_.x[i]; v0_[f] = P_.v[i];
       P_.x[i] = search_.wrap(x0_[f] + hdt * v0_[f]);
       P_.v[i] = v0_[f] + hdt * accel(i);
-    }
+    });
   }
   update_neighbors(false);
   evaluate();
@@ -349,14 +350,13 @@ bool Simulation::step() {
       P_.rho[i] = 2.0 * rho_half - rho0_[i];
       if (passive_[i]) P_.rho[i] = std::max(P_.rho[i], cfg_.rho0);  // walls never pull (see evaluate())
     });
-#pragma omp for schedule(static) nowait
-    for (std::size_t f = 0; f < nf; ++f) {
+    for_each_fluid_slot([&](std::size_t f) {
       const std::size_t i = fluid_idx_[f];
       const Vec3 v_half = v0_[f] + hdt * accel(i);
       const Vec3 x_half = x0_[f] + hdt * v_half;
       P_.v[i] = 2.0 * v_half - v0_[f];
       P_.x[i] = search_.wrap(2.0 * x_half - x0_[f]);
-    }
+    });
   }
 
   if (implicit && cfg_.material.viscous() && !viscous_step(dt)) {

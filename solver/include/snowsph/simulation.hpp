@@ -1,6 +1,8 @@
 // One WCSPH simulation: state, neighbour search and the predictor-corrector step (Abdelrazek et al. 2014,
 // eq 36-39). Owns everything it uses, so any number of simulations can run side by side in one process.
 #pragma once
+#include <omp.h>
+
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -15,6 +17,7 @@
 #include "snowsph/cell_scan.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
+#include "snowsph/work_split.hpp"
 
 namespace snowsph {
 
@@ -123,15 +126,24 @@ class Simulation {
   template <bool Periodic>
   void evaluate_fused(bool viscous);
   void reorder_by_cell();     // renumbers particles: the fluid first, then the walls, each along the cell order
-  // Inside a parallel region: f(i) for every particle taking part, each thread taking its share of the fluid
-  // and its share of the walls (active_ lists the fluid, whose rows are the long ones, first).
+  // Inside a parallel region: f(i) for every particle taking part, each thread taking its block of the fluid
+  // and its block of the walls (active_ lists the fluid, whose rows are the long ones, first), sized by
+  // split_ (work_split.hpp). No barrier at the end.
   template <class F>
   void for_each_active(F&& f) const {
     const std::size_t na = active_.size(), nf = n_fluid_;
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = 0; a < nf; ++a) f(static_cast<std::size_t>(active_[a]));
-#pragma omp for schedule(static) nowait
-    for (std::size_t a = nf; a < na; ++a) f(static_cast<std::size_t>(active_[a]));
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+    const auto [f0, f1] = split_.block(nf, t, team);
+    for (std::size_t a = f0; a < f1; ++a) f(static_cast<std::size_t>(active_[a]));
+    const auto [w0, w1] = split_.block(na - nf, t, team);
+    for (std::size_t a = nf + w0; a < nf + w1; ++a) f(static_cast<std::size_t>(active_[a]));
+  }
+  // Inside a parallel region: f(slot) for every fluid slot, in the same blocks as for_each_active()'s fluid
+  // (fluid slot f is particle f and active_[f]), so a thread advances the particles whose rows it computes.
+  template <class F>
+  void for_each_fluid_slot(F&& f) const {
+    const auto [f0, f1] = split_.block(fluid_idx_.size(), omp_get_thread_num(), omp_get_num_threads());
+    for (std::size_t s = f0; s < f1; ++s) f(s);
   }
   // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
   // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder`
@@ -151,6 +163,8 @@ class Simulation {
   std::vector<std::vector<std::uint32_t>> scan_buf_;  // per thread: one particle's neighbours from scan_
   Particles P_;
   int threads_;
+  WorkSplit split_;            // the per-thread blocks of for_each_active(), moved by the rate pass's timing
+  std::vector<double> busy_;   // per thread: seconds in the last rate pass (rates_fused.cpp)
   std::size_t n_fluid_ = 0;
   double B_, c0_;
   double t_ = 0;
