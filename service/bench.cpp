@@ -36,7 +36,7 @@ std::string cpu_model() {
 }
 
 // The OpenMP wait policy the figures were taken with: it moves a Kato step by ~17 % on this VM (a passive
-// thread sleeps at once, and a fork or barrier then costs a wake-up; docs/performance.md, session 7).
+// thread sleeps at once, and a fork or barrier then costs a wake-up; docs/performance-log.md, session 7).
 std::string wait_policy() {
   const std::string p = omp_wait_policy();
   return p == "unset" ? "OMP_WAIT_POLICY unset (libgomp: spin, then sleep)" : "OMP_WAIT_POLICY=" + p;
@@ -177,9 +177,9 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
               "       'scalar' uses the one-lane double FMA rate for all flops (for comparison: the pair loops are\n"
               "       16-lane float code). Water cases only.\n");
   std::printf("handoff: the one-way latency (ns) of a cache line passed between the two threads, before and after\n"
-              "       the 2-thread case's timed steps: about 55 with the host's two vCPUs near each other, 220-330 with\n"
-              "       them far apart, where eff_2t falls (docs/performance.md, session 18). The FMA and triad speed-ups\n"
-              "       on 2 threads are the child's @host_speedup_* and @host_triad_speedup_* figures.\n");
+              "       the 2-thread case's timed steps: about 55 or 220-330, in spells (docs/performance-log.md, session 18);\n"
+              "       it does not tell eff_2t: one vCPU at times runs memory-bound loops 1.5x slower (session 19). The FMA\n"
+              "       and triad speed-ups on 2 threads are the child's @host_speedup_* and @host_triad_speedup_* figures.\n");
   std::printf("%-26s %6s %9s %8s %8s %8s %9s %7s %9s %9s %6s %9s %9s %6s %11s %9s\n", "case", "eff_2t", "handoff", "B/p 1t",
               "B/p 2t", "+out 2t", "flop/p-st", "B/p-st", "floor 1t", "meas 1t", "x", "floor 2t", "meas 2t", "x",
               "fl/by 2t", "scalar 2t");

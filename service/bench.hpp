@@ -30,10 +30,11 @@ OpCount step_ops(double pairs_ff, double pairs_fw, double pairs_wf, double list_
                  double wall);
 
 // What the host gives this VM at the moment: the FMA chains' and a triad's rates on one thread and on two at
-// once, and how long a cache line takes to pass from one thread to the other. The host sometimes runs the
-// two vCPUs far apart for minutes: the handoff then takes about 250 ns instead of 55, the 2-thread Kato
-// preview runs 40-70 % slower, and the FMA and triad speed-ups do not change (docs/performance.md,
-// session 18). measure() probes before and after its timed steps.
+// once, and how long a cache line takes to pass from one thread to the other (about 55 or 250 ns, in spells
+// of minutes: docs/performance-log.md, session 18). Session 19 found that the handoff does not tell how fast
+// the 2-thread step is: at times one vCPU runs memory-bound loops 1.5 times slower than the other while the
+// FMA chains run at full speed on both, whatever the handoff. measure() probes before and after its timed
+// steps.
 struct HostProbe {
   double fma_1t = 0, fma_2t = 0;      // flop/s
   double triad_1t = 0, triad_2t = 0;  // B/s

@@ -1,8 +1,8 @@
 // The floor of `snowsph bench`: what this machine can do at best (a STREAM triad for memory bandwidth, chains
-// of independent FMAs for the flop rate, 1 and 2 threads) and how much work one particle-step of our force
-// evaluation is (flops and bytes, counted from the loops of solver/src/simulation.cpp). The lower bound on
-// the time of a particle-step is max(flops / peak flop rate, bytes / bandwidth); docs/performance.md
-// explains the count.
+// of independent FMAs for the flop rates in double and in float, 1 and 2 threads) and how much work one
+// particle-step of our force evaluation is (flops and bytes, counted from the loops of solver/src/). The
+// lower bound on the time of a particle-step is max(pair flops / float rate + particle flops / double rate,
+// bytes / bandwidth); docs/performance.md, *The floor*, explains the count.
 #include <omp.h>
 
 #include <algorithm>

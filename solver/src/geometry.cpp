@@ -201,7 +201,7 @@ Particles build_particles(const SolverConfig& cfg, const Geometry& geo) {
   // and searched, and only they get a list; the fluid is binned as their candidates and gets none. The list
   // is then those walls' partners, wall or fluid, and the fluid's are picked out (fluid comes first in P).
   // The search used to list the fluid's rows too, to take the walls' lists as their transpose: at 10^6
-  // particles 94 10^6 entries, 376 MB, most of the peak memory of a run (docs/performance.md, session 19);
+  // particles 94 10^6 entries, 376 MB, most of the peak memory of a run (docs/performance-log.md, session 19);
   // searching every wall listed every wall-wall pair (8.4 10^6 entries, 34 MB, on the Kato flume).
   std::vector<std::uint8_t> fluid(P.size(), 0), binned, wanted(P.size(), 0);
   std::fill(fluid.begin(), fluid.begin() + static_cast<std::ptrdiff_t>(nf), 1);

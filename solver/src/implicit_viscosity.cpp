@@ -297,7 +297,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // the diagonal (x_j = 0 there in product_row()).
   // One walk of each row (detail::padded_assembly_row) computes its coefficients, the diagonal, the starting
   // residual r = b - A v and A g for the guess g: mu_j comes with x_j, from the 4th slot of its padded copy,
-  // instead of being gathered in a loop of its own (docs/performance.md, session 16).
+  // instead of being gathered in a loop of its own (docs/performance-log.md, session 16).
   double scale2 = 0;
   const float* W = weights->data();
   const double* mus = mu.data();
@@ -469,7 +469,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       if (jacobi) {
         // One walk of the rows instead of two; z = D^-1 r is not stored: the new direction below takes it
         // from r again, by the same expression (the same bits as from a stored z). 5-10 % off the CG loop of
-        // the Kato preview (in-process A/B, docs/performance.md, session 18).
+        // the Kato preview (in-process A/B, docs/performance-log.md, session 18).
         double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
         for (std::size_t f = lo; f < hi; ++f) {
           const std::size_t i = fluid[f];

@@ -356,7 +356,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     if (!searched(i)) out.split[i] = out.offset[i + 1];  // (a passive point's list, filled below: all active)
   // Append each searched point to the lists of its passive neighbours in point order, so every list's order
   // is fixed whatever the thread count. (Serial: two threads that each walked every row and wrote their
-  // half of the walls took twice as long; docs/performance.md, session 16.)
+  // half of the walls took twice as long; docs/performance-log.md, session 16.)
   const auto& pas = *passive;
   for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
   for (std::size_t i = 0; i < n; ++i) {

@@ -4,7 +4,7 @@
 // The solver's per-particle arrays that its loops reach through the neighbour list (the partner records, the
 // implicit solve's vectors) span tens of MiB on the Kato flume, and their fluid entries lie scattered among
 // the walls', so with 4 KiB pages nearly every access is a TLB miss: the phase that writes the records took
-// 3.1-4.0 ms of a 45 ms step, 2.5-3.0 ms with huge pages (docs/performance.md, session 9). Blocks under
+// 3.1-4.0 ms of a 45 ms step, 2.5-3.0 ms with huge pages (docs/performance-log.md, session 9). Blocks under
 // 2 MiB, and systems without MADV_HUGEPAGE, get ordinary memory.
 #pragma once
 

@@ -2,7 +2,7 @@
 //
 // Why not `omp simd` there: GCC 12 finishes every `omp simd reduction(+ : s)` by adding the 16 lanes of s
 // one at a time, 15 dependent scalar additions per sum and row. The viscous loop has 14 sums, so a fluid row
-// of five 16-pair blocks spent about as long adding up its lanes as computing one block (docs/performance.md,
+// of five 16-pair blocks spent about as long adding up its lanes as computing one block (docs/performance-log.md,
 // sessions 16 and 17). Written with these values, the sums stay in registers and lane_sums() adds N of them
 // at once by halves: for 16 sums, 15 vector additions and 30 two-source shuffles instead of 225 additions.
 //

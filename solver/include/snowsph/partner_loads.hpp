@@ -3,7 +3,7 @@
 // Why: the pair loops of rates_fused.cpp read 16 fields of each partner j = list[k], and the implicit
 // solve's product reads 3. Read through the index, each field is one element of a gather instruction, and
 // on this machine (AMD Zen 5) a gather costs about 0.35 ns per element whatever the element's type
-// (docs/performance.md, session 9, microbenchmarks: 2.75 ns per list entry for 8 double fields by gathers,
+// (docs/performance-log.md, session 9, microbenchmarks: 2.75 ns per list entry for 8 double fields by gathers,
 // 1.10 ns by a record copy; 1.7 ns per entry for a 3-vector product by gathers, 0.64 ns by
 // padded_row_sum()). Both functions below load a partner's fields as one contiguous block instead:
 // - gather_record_block(): each particle keeps the fields its partners read in one record of 16 floats (one
@@ -79,7 +79,7 @@ inline void gather_record_block(const Record* rec, const std::uint32_t* idx, flo
 // sum over k in [k0, k1) of c[k] x[idx[k]].v, in double. Four partial sums (the FMA's latency), added at the
 // end; the order of the additions is fixed by k, so the result does not depend on the thread. The
 // coefficients are float: the product streams them from memory, 4 bytes per entry instead of 8 (with the
-// index's 4, the list's whole traffic; docs/performance.md, session 10).
+// index's 4, the list's whole traffic; docs/performance-log.md, session 10).
 inline Vec3 padded_row_sum(const float* c, const std::uint32_t* idx, std::uint32_t k0, std::uint32_t k1,
                            const Vec3Padded* x) {
 #if defined(__AVX2__) && defined(__FMA__)
@@ -113,7 +113,7 @@ inline Vec3 padded_row_sum(const float* c, const std::uint32_t* idx, std::uint32
 // is negative; a pair beyond the kernel: w = 0, c = 0); returns the row's sum of the c[k] (each as rounded to
 // float), and puts the off-diagonal sums over the active partners [k0, ka) of c[k] x_j (and c[k] y_j when
 // WithY) in sx (sy). mu_j is read from x_j's 4th slot (x[j].pad), loaded with x_j: gathered from an array of
-// its own, in a loop of its own, it cost more than the sums (docs/performance.md, session 16). Four entries
+// its own, in a loop of its own, it cost more than the sums (docs/performance-log.md, session 16). Four entries
 // at a time: their four 32-byte loads are transposed into x, y, z and mu of the four, so the coefficients
 // and the sums are 4-lane operations (one entry per instruction was no faster than the two loops it
 // replaced). Lane l sums the entries k0 + l, k0 + 4 + l, ..., the remainder goes to lane 0, and the lanes
