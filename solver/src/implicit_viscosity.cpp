@@ -320,7 +320,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     x_padded_[fluid[f]] = Vec3Padded{v[fluid[f]], mus[fluid[f]]};  // mu_j rides with x_j (below)
     if (guess) g_padded_[fluid[f]].v = (*guess)[fluid[f]];
   }
-  // (static: a thread assembles the rows the rate pass gave it, whose weights it wrote; see rates_fused.cpp)
+  // (static: one contiguous block per thread, near the rows the rate pass gave it, whose weights it wrote;
+  // the pass's cuts move with the threads' speed (work_split.hpp), these stay equal, because scale2 is summed
+  // per thread and its rounding must not depend on the host)
 #pragma omp for schedule(static) reduction(+ : scale2)
   for (std::size_t f = 0; f < nf; ++f) {
     const std::size_t i = fluid[f];

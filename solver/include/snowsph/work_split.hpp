@@ -23,10 +23,8 @@ namespace snowsph {
 
 class WorkSplit {
  public:
-  explicit WorkSplit(int threads = 1) { reset(threads); }
-
   // Equal shares for `threads` threads.
-  void reset(int threads) {
+  explicit WorkSplit(int threads = 1) {
     const int T = std::max(1, threads);
     cut_.resize(static_cast<std::size_t>(T) + 1);
     for (int t = 0; t <= T; ++t) cut_[static_cast<std::size_t>(t)] = static_cast<double>(t) / T;
@@ -40,7 +38,7 @@ class WorkSplit {
     const auto at = [&](double c) { return static_cast<std::size_t>(std::llround(c * static_cast<double>(n))); };
     if (team != threads()) return {at(static_cast<double>(t) / team), at(static_cast<double>(t + 1) / team)};
     const std::size_t k = static_cast<std::size_t>(t);
-    return {at(cut_[k]), k + 1 == cut_.size() - 1 ? n : at(cut_[k + 1])};
+    return {at(cut_[k]), at(cut_[k + 1])};  // (cut_[T] is exactly 1: the last block ends at n)
   }
 
   // busy_s[t]: the seconds thread t spent on its block of a loop split by block(). Moves the cuts towards
