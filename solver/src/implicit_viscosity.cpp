@@ -167,20 +167,22 @@ void ImplicitViscositySolver::ic_apply_team() {
 }
 
 // On this thread's rows: z = D^-1 r when `jacobi` (the other preconditioners have filled z_ already), p = z
-// when `restart`, and this thread's parts of r.z and r.r (per component) into rz and rr.
-void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr) {
+// when `restart`, and each of its blocks' parts of r.z and r.r (per component) into its partials' slots
+// rz_slot and rr_slot.
+void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart, int rz_slot, int rr_slot) {
   const std::vector<std::uint32_t>& fluid = *fluid_;
-  const std::size_t lo = rows_[static_cast<std::size_t>(omp_get_thread_num())];
-  const std::size_t hi = rows_[static_cast<std::size_t>(omp_get_thread_num()) + 1];
-  double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};  // (locals: rz and rr may alias the vectors)
-  for (std::size_t f = lo; f < hi; ++f) {
-    const std::size_t i = fluid[f];
-    const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
-    z_[i] = z;
-    if (restart) p_[i].v = z;
-    for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+  const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+  for (std::size_t b = rows_[t] / kSumRows, f = rows_[t]; f < rows_[t + 1]; ++b) {
+    double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
+    for (const std::size_t end = std::min(rows_[t + 1], (b + 1) * kSumRows); f < end; ++f) {
+      const std::size_t i = fluid[f];
+      const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
+      z_[i] = z;
+      if (restart) p_[i].v = z;
+      for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+    }
+    for (int c = 0; c < 3; ++c) { part_[b].s[rz_slot + c] = srz[c]; part_[b].s[rr_slot + c] = srr[c]; }
   }
-  for (int c = 0; c < 3; ++c) { rz[c] = srz[c]; rr[c] = srr[c]; }
 }
 
 // z_ = M^-1 r_ for the preconditioners that read other rows (incomplete Cholesky, symmetric Gauss-Seidel);
@@ -264,6 +266,46 @@ void ImplicitViscositySolver::pair_weights(const Particles& P, const NeighborLis
   }
 }
 
+// rows_ for a team of nt threads (called by one thread): whole summation blocks, each thread the share of the
+// entries (a product's cost, plus a row's own work) that split_ gives it: equal until the threads' times in
+// the CG loops differ (the host runs one vCPU slower at times: work_split.hpp). Which thread takes a block
+// changes no sum.
+void ImplicitViscositySolver::split_rows(const NeighborList& nl, int nt) {
+  const std::vector<std::uint32_t>& fluid = *fluid_;
+  const std::size_t nf = fluid.size(), nblocks = part_.size();
+  constexpr std::size_t kRowCost = 8;  // a row's fixed work, in entries' worth
+  block_cost_.assign(nblocks, 0.0);
+  double total = 0;
+  for (std::size_t blk = 0; blk < nblocks; ++blk) {
+    std::size_t c = 0;
+    for (std::size_t f = blk * kSumRows; f < std::min(nf, (blk + 1) * kSumRows); ++f)
+      c += nl.active_end(fluid[f]) - nl.offset[fluid[f]] + kRowCost;
+    total += static_cast<double>(block_cost_[blk] = static_cast<double>(c));
+  }
+  const bool sized = nt == split_.threads();
+  rows_sized_ = sized;
+  const auto share = [&](std::size_t u) { return sized ? split_.share(static_cast<int>(u)) : 1.0 / nt; };
+  rows_.assign(static_cast<std::size_t>(nt) + 1, nf);
+  rows_[0] = 0;
+  got_.assign(static_cast<std::size_t>(nt), 0.0);
+  // Thread t starts at the block boundary nearest to its cut (the shares of the threads before it).
+  std::size_t t = 1;
+  double acc = 0, cut = share(0) * total;
+  for (std::size_t blk = 0; blk < nblocks && t < static_cast<std::size_t>(nt); ++blk) {
+    const double c = block_cost_[blk];
+    while (t < static_cast<std::size_t>(nt) && acc + c >= cut) {  // the cut lies in this block
+      rows_[t] = cut - acc < acc + c - cut ? blk * kSumRows : std::min(nf, (blk + 1) * kSumRows);
+      cut += share(t) * total;
+      ++t;
+    }
+    acc += c;
+  }
+  // The shares the whole blocks gave (near split_'s, not equal to them), for split_'s update.
+  for (std::size_t u = 0; u < static_cast<std::size_t>(nt); ++u)
+    for (std::size_t blk = rows_[u] / kSumRows; rows_[u] < rows_[u + 1] && blk * kSumRows < rows_[u + 1]; ++blk)
+      got_[u] += block_cost_[blk] / total;
+}
+
 ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const NeighborList& nl,
                                                  const NeighborhoodSearch& search, const CubicSplineKernel& kernel,
                                                  const std::vector<double>& mu, const std::vector<double>& rho_eff,
@@ -298,13 +340,22 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // One walk of each row (detail::padded_assembly_row) computes its coefficients, the diagonal, the starting
   // residual r = b - A v and A g for the guess g: mu_j comes with x_j, from the 4th slot of its padded copy,
   // instead of being gathered in a loop of its own (docs/performance-log.md, session 16).
+  // The summation blocks (kSumRows fluid rows each) and their partial sums' slots (3 components each).
+  enum Slot { kR0 = 0, kGuess = 3, kRz = 6, kRr = 9, kPq = 12, kScale = 15 };
+  const std::size_t nblocks = (nf + kSumRows - 1) / kSumRows;
+  part_.resize(nblocks);
   double scale2 = 0;
   const float* W = weights->data();
   const double* mus = mu.data();
   const std::uint32_t* idx = nl.index.data();
   float* coef = coef_.data();
+  if (split_.threads() != std::max(threads, 1)) split_ = WorkSplit(threads);
+  busy_.assign(static_cast<std::size_t>(std::max(threads, 1)), 0.0);
 #pragma omp parallel num_threads(threads)
   {
+#pragma omp single
+  split_rows(nl, omp_get_num_threads());
+  const std::size_t me = static_cast<std::size_t>(omp_get_thread_num());
   // The wall entries of the product's vectors are read as zero by a product over a list without a split (a
   // split list's rows stop at the walls, so there they are never read and need no clearing: most particles
   // of the flume are walls).
@@ -315,16 +366,16 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       if (guess) g_padded_[i] = Vec3Padded{};
     }
   }
-#pragma omp for schedule(static)
-  for (std::size_t f = 0; f < nf; ++f) {
+  // Each thread its rows of the CG below (rows_), so that it writes the rows it will read there.
+  for (std::size_t f = rows_[me]; f < rows_[me + 1]; ++f) {
     x_padded_[fluid[f]] = Vec3Padded{v[fluid[f]], mus[fluid[f]]};  // mu_j rides with x_j (below)
     if (guess) g_padded_[fluid[f]].v = (*guess)[fluid[f]];
   }
-  // (static: one contiguous block per thread, near the rows the rate pass gave it, whose weights it wrote;
-  // the pass's cuts move with the threads' speed (work_split.hpp), these stay equal, because scale2 is summed
-  // per thread and its rounding must not depend on the host)
-#pragma omp for schedule(static) reduction(+ : scale2)
-  for (std::size_t f = 0; f < nf; ++f) {
+#pragma omp barrier
+  // (|b|^2 is summed by summation blocks, so any split gives its bits)
+  for (std::size_t blk = rows_[me] / kSumRows; rows_[me] < rows_[me + 1] && blk * kSumRows < rows_[me + 1]; ++blk) {
+  double bb = 0;
+  for (std::size_t f = blk * kSumRows; f < std::min(nf, (blk + 1) * kSumRows); ++f) {
     const std::size_t i = fluid[f];
     // The row's coefficients, their sum (the rounded coefficients: the row sums to m_i as the product
     // applies them) and the off-diagonal sums of A v (and A g), in one walk of the row.
@@ -336,11 +387,14 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
                                                                 nullptr, coef, av, ag);
     diag_[i] = P.mass[i] + d;
     b_[i] = P.mass[i] * v[i];
-    scale2 += dot(b_[i], b_[i]);
+    bb += dot(b_[i], b_[i]);
     r_[i] = b_[i] - (diag_[i] * x_padded_[i].v - av);
     if (guess) q_[i] = diag_[i] * g_padded_[i].v - ag;
   }
+  part_[blk].s[kScale] = bb;
   }
+  }
+  for (std::size_t blk = 0; blk < nblocks; ++blk) scale2 += part_[blk].s[kScale];
   ViscousSolveStats st;
   const double scale = std::sqrt(scale2);
   if (!(scale > 0)) return st;  // nothing moves: v* = 0 = v
@@ -370,49 +424,48 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
   // stops a solve whose impulse is at rounding level.
   //
   // One parallel region for the whole solve: three barriers per iteration (after the product, after the
-  // update, after the new direction) instead of a fork and join per loop. The dot products are per-thread
-  // partial sums in slots of part_, added up by every thread in thread order after a barrier, so every thread
-  // takes the same decisions and the sums do not depend on timing. Each sum has its own slots, so a thread that
-  // runs ahead never overwrites a partial another thread has still to read.
-  enum Slot { kR0 = 0, kGuess = 3, kRz = 6, kRr = 9, kPq = 12 };
+  // update, after the new direction) instead of a fork and join per loop. Every sum (r.z, r.r, p.q) is taken
+  // by blocks of kSumRows fluid rows: each block's part, in row order, goes to its slots of part_, and after a
+  // barrier every thread adds the parts in block order. So every thread takes the same decisions, and the
+  // sums depend neither on timing nor on the thread count nor on which thread took which block: the solve
+  // gives the same bits on any number of threads (until session 20 the parts were per thread, and the
+  // result moved with the thread count within the tolerance). Each sum has its own slots, so a thread that
+  // runs ahead never overwrites a part another thread has still to read.
   const bool jacobi = !(pc_ == Preconditioner::IncompleteCholesky && ic_ && ic_->ok) &&
                       pc_ != Preconditioner::SymmetricGaussSeidel;  // (an IC that broke down leaves Jacobi)
-  part_.resize(static_cast<std::size_t>(std::max(threads, 1)));
   double r0 = 0, target_end = 0, rr_end = 0;  // written by the region's master
   bool guessed = false;
   int iterations = 0;
 #pragma omp parallel num_threads(threads)
   {
-    double* my = part_[static_cast<std::size_t>(omp_get_thread_num())].s;
     const int nt = omp_get_num_threads();
+    const std::size_t me = static_cast<std::size_t>(omp_get_thread_num());
+    if (rows_.size() != static_cast<std::size_t>(nt) + 1) {  // (a team of another size than the assembly's)
+#pragma omp barrier
 #pragma omp single
-    {
-      // Each thread's rows [rows_[t], rows_[t + 1]): about equal shares of the entries, plus a row's own work.
-      constexpr std::size_t kRowCost = 8;  // a row's fixed work, in entries' worth
-      const auto cost = [&](std::size_t f) { return nl.active_end(fluid[f]) - nl.offset[fluid[f]] + kRowCost; };
-      std::size_t total = 0;
-      for (std::size_t f = 0; f < nf; ++f) total += cost(f);
-      rows_.assign(static_cast<std::size_t>(nt) + 1, nf);
-      rows_[0] = 0;
-      std::size_t t = 1, acc = 0;
-      for (std::size_t f = 0; f < nf && t < static_cast<std::size_t>(nt); ++f) {
-        while (t < static_cast<std::size_t>(nt) && acc * static_cast<std::size_t>(nt) >= total * t) rows_[t++] = f;
-        acc += cost(f);
-      }
+      split_rows(nl, nt);
     }
-    const std::size_t lo = rows_[static_cast<std::size_t>(omp_get_thread_num())];
-    const std::size_t hi = rows_[static_cast<std::size_t>(omp_get_thread_num()) + 1];
+    const std::size_t lo = rows_[me], hi = rows_[me + 1];
+    // body(f0, f1, part) for each of this thread's summation blocks: its rows [f0, f1) and its partials.
+    const auto each_block = [&](auto&& body) {
+      for (std::size_t b = lo / kSumRows, f0 = lo; f0 < hi; ++b) {
+        const std::size_t f1 = std::min(hi, (b + 1) * kSumRows);
+        body(f0, f1, part_[b].s);
+        f0 = f1;
+      }
+    };
     const auto sum = [&](int slot, double out[3]) {
       out[0] = out[1] = out[2] = 0;
-      for (int u = 0; u < nt; ++u)
-        for (int c = 0; c < 3; ++c) out[c] += part_[static_cast<std::size_t>(u)].s[slot + c];
+      for (std::size_t b = 0; b < nblocks; ++b)
+        for (int c = 0; c < 3; ++c) out[c] += part_[b].s[slot + c];
     };
     const auto worst = [](const double* a) { return std::sqrt(std::max({a[0], a[1], a[2]})); };
     double rr[3], rz[3], pq[3];
+    double busy = 0;  // this thread's seconds in the product and update loops (for split_)
     // |r|^2 at v, and at v + guess (r - A g), per component.
-    {
+    each_block([&](std::size_t f0, std::size_t f1, double* part) {
       double s0[3] = {0, 0, 0}, sg[3] = {0, 0, 0};
-      for (std::size_t f = lo; f < hi; ++f) {
+      for (std::size_t f = f0; f < f1; ++f) {
         const std::size_t i = fluid[f];
         const Vec3 r = r_[i];
         for (int c = 0; c < 3; ++c) s0[c] += r[c] * r[c];
@@ -421,8 +474,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
           for (int c = 0; c < 3; ++c) sg[c] += rg[c] * rg[c];
         }
       }
-      for (int c = 0; c < 3; ++c) { my[kR0 + c] = s0[c]; my[kGuess + c] = sg[c]; }
-    }
+      for (int c = 0; c < 3; ++c) { part[kR0 + c] = s0[c]; part[kGuess + c] = sg[c]; }
+    });
 #pragma omp barrier
     sum(kR0, rr);
     const double r0_all = worst(rr);
@@ -446,45 +499,51 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
 #pragma omp barrier
       precondition_team(P, nl);
     }
-    preconditioned_sums_team(jacobi, true, my + kRz, my + kRr);
+    preconditioned_sums_team(jacobi, true, kRz, kRr);
 #pragma omp barrier
     sum(kRz, rz);
     sum(kRr, rr);
     int it = 0;
     while (worst(rr) > target && it < max_iter) {
       // q = A p, and p.q.
-      {
+      double t0 = omp_get_wtime();
+      each_block([&](std::size_t f0, std::size_t f1, double* part) {
         double s[3] = {0, 0, 0};
-        for (std::size_t f = lo; f < hi; ++f) {
+        for (std::size_t f = f0; f < f1; ++f) {
           const std::size_t i = fluid[f];
           const Vec3 q = product_row(nl, p_, i), p = p_[i].v;
           q_[i] = q;
           for (int c = 0; c < 3; ++c) s[c] += p[c] * q[c];
         }
-        for (int c = 0; c < 3; ++c) my[kPq + c] = s[c];
-      }
+        for (int c = 0; c < 3; ++c) part[kPq + c] = s[c];
+      });
+      busy += omp_get_wtime() - t0;
 #pragma omp barrier
       sum(kPq, pq);
       double alpha[3];
       for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
       // v += alpha p, r -= alpha q, z = P^-1 r, and the new r.z, r.r.
+      t0 = omp_get_wtime();
       if (jacobi) {
         // One walk of the rows instead of two; z = D^-1 r is not stored: the new direction below takes it
         // from r again, by the same expression (the same bits as from a stored z). 5-10 % off the CG loop of
         // the Kato preview (in-process A/B, docs/performance-log.md, session 18).
-        double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
-        for (std::size_t f = lo; f < hi; ++f) {
-          const std::size_t i = fluid[f];
-          const double inv_d = 1.0 / diag_[i];
-          for (int c = 0; c < 3; ++c) {
-            v[i][c] += alpha[c] * p_[i].v[c];
-            const double r = r_[i][c] - alpha[c] * q_[i][c];
-            r_[i][c] = r;
-            srz[c] += r * (r * inv_d);
-            srr[c] += r * r;
+        each_block([&](std::size_t f0, std::size_t f1, double* part) {
+          double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
+          for (std::size_t f = f0; f < f1; ++f) {
+            const std::size_t i = fluid[f];
+            const double inv_d = 1.0 / diag_[i];
+            for (int c = 0; c < 3; ++c) {
+              v[i][c] += alpha[c] * p_[i].v[c];
+              const double r = r_[i][c] - alpha[c] * q_[i][c];
+              r_[i][c] = r;
+              srz[c] += r * (r * inv_d);
+              srr[c] += r * r;
+            }
           }
-        }
-        for (int c = 0; c < 3; ++c) { my[kRz + c] = srz[c]; my[kRr + c] = srr[c]; }
+          for (int c = 0; c < 3; ++c) { part[kRz + c] = srz[c]; part[kRr + c] = srr[c]; }
+        });
+        busy += omp_get_wtime() - t0;
       } else {
         for (std::size_t f = lo; f < hi; ++f) {
           const std::size_t i = fluid[f];
@@ -493,9 +552,10 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
             r_[i][c] -= alpha[c] * q_[i][c];
           }
         }
+        busy += omp_get_wtime() - t0;
 #pragma omp barrier
         precondition_team(P, nl);
-        preconditioned_sums_team(false, false, my + kRz, my + kRr);
+        preconditioned_sums_team(false, false, kRz, kRr);
       }
 #pragma omp barrier
       double rz_new[3];
@@ -505,6 +565,7 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       for (int c = 0; c < 3; ++c) beta[c] = rz[c] > 0 ? rz_new[c] / rz[c] : 0.0;
       for (int c = 0; c < 3; ++c) rz[c] = rz_new[c];
       // p = z + beta p; then a barrier: the next product gathers every thread's p.
+      t0 = omp_get_wtime();
       if (jacobi) {
         for (std::size_t f = lo; f < hi; ++f) {
           const std::size_t i = fluid[f];
@@ -518,9 +579,12 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
           for (int c = 0; c < 3; ++c) p_[i].v[c] = z_[i][c] + beta[c] * p_[i].v[c];
         }
       }
+      busy += omp_get_wtime() - t0;
 #pragma omp barrier
       ++it;
     }
+    // split_ takes speed as its share over the time: the time as if this thread's block had been its share.
+    if (rows_sized_) busy_[me] = got_[me] > 0 ? busy * split_.share(static_cast<int>(me)) / got_[me] : 0.0;
 #pragma omp master
     {
       r0 = r0_all;
@@ -529,6 +593,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       iterations = it;
     }
   }
+  // (after the region: every thread's time is in)
+  if (rows_sized_ && iterations > 0) split_.rebalance(busy_.data());
   st.iterations = iterations;
   st.guessed = guessed;
   st.residual = r0 > 0 ? rr_end / r0 : 0.0;

@@ -274,12 +274,13 @@ TEST(ImplicitViscosity, PairWeightsAreSymmetricAndGiveTheSolveItself) {
   EXPECT_EQ(pb.max_diff(given, own), 0.0);
 }
 
-// The CG runs in one parallel region whose dot products are per-thread partial sums added in thread order
-// (implicit_viscosity.cpp), so a solve repeated on 3 threads (where a reduction's combining order would
-// show) gives the same bits; 1, 2 and 3 threads give one answer to the tolerance; and symmetric Gauss-Seidel,
-// a serial sweep inside the region, converges to it too.
-TEST(ImplicitViscosity, TeamSolveRepeatsBitForBitAndAgreesAcrossThreadCounts) {
+// The CG runs in one parallel region whose dot products are sums of fixed blocks of rows, added in block
+// order (implicit_viscosity.cpp), so a solve repeated on 3 threads gives the same bits, and so do 1 and 2
+// threads; symmetric Gauss-Seidel, a serial sweep inside the region, converges to the same answer. The cube
+// has more than one summation block, so a per-thread sum would show.
+TEST(ImplicitViscosity, TeamSolveGivesTheSameBitsOnAnyThreadCount) {
   Problem pb(cube());
+  ASSERT_GT(pb.fluid.size(), 3u * 128u);  // several summation blocks for each of 3 threads
   std::vector<Vec3> vref;
   ImplicitViscositySolver reference(Preconditioner::Jacobi);
   ASSERT_TRUE(pb.solve(reference, 1e-12, vref).converged);
@@ -304,8 +305,12 @@ TEST(ImplicitViscosity, TeamSolveRepeatsBitForBitAndAgreesAcrossThreadCounts) {
   EXPECT_EQ(sa.iterations, sb.iterations);
   EXPECT_EQ(sa.residual, sb.residual);
   EXPECT_EQ(pb.max_diff(a, b), 0.0);
+  EXPECT_EQ(s1.iterations, sa.iterations);
+  EXPECT_EQ(s2.iterations, sa.iterations);
+  EXPECT_EQ(s1.residual, sa.residual);
+  EXPECT_EQ(pb.max_diff(one, a), 0.0);
+  EXPECT_EQ(pb.max_diff(two, a), 0.0);
   for (const auto* x : {&one, &two, &a, &sgs}) EXPECT_LT(pb.max_diff(*x, vref), 1e-5 * dv);
-  EXPECT_LE(std::abs(s1.iterations - sa.iterations), 1);
   EXPECT_LE(ss.iterations, s1.iterations);
 }
 

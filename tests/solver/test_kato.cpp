@@ -146,6 +146,38 @@ TEST(KatoFlume, BoundarySkippingDoesNotChangeResults) {
   EXPECT_EQ(b.active_boundary_max(), b.particles().size() - b.fluid_count());
 }
 
+// The implicit Bingham solve's sums are taken by fixed blocks of rows (implicit_viscosity.cpp), so a whole
+// run of snow on the flume repeats to the last bit on 1, 2 and 3 threads, as the rate pass always did (the
+// reduced flume of the test above, to 0.1 s).
+TEST(KatoFlume, ImplicitRunGivesTheSameBitsOnAnyThreadCount) {
+  const json patch = {{"end_time", 0.1}, {"resolution", {{"dx", 0.04}}}, {"output", {{"frame_interval", 0}}},
+                      {"flume", {{"slope_length", 1.2}, {"runout_length", 0.6}, {"width", 0.6},
+                                 {"release", {{"height", 0.16}}}}}};
+  const Scene s = load_scene("kato-a-preview.json", patch);
+  ASSERT_EQ(s.solver.material.treatment, ViscosityTreatment::Implicit);
+  Simulation one(s.solver, build_particles(s.solver, s.geometry), 1);
+  Simulation two(s.solver, build_particles(s.solver, s.geometry), 2);
+  Simulation three(s.solver, build_particles(s.solver, s.geometry), 3);
+  ASSERT_GT(one.fluid_count(), 2u * 128u);  // more than one summation block
+  while (one.time() < 0.1) {
+    ASSERT_TRUE(one.step());
+    ASSERT_TRUE(two.step());
+    ASSERT_TRUE(three.step());
+  }
+  ASSERT_GT(one.viscous_solve_stats().iterations, 0);
+  for (const Simulation* other : {&two, &three}) {
+    ASSERT_EQ(one.time(), other->time());
+    ASSERT_EQ(one.viscous_solve_stats().iterations, other->viscous_solve_stats().iterations);
+    for (std::size_t i = 0; i < one.particles().size(); ++i) {
+      ASSERT_EQ(one.particles().id[i], other->particles().id[i]);
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_EQ(one.particles().x[i][c], other->particles().x[i][c]) << "particle " << i;
+        ASSERT_EQ(one.particles().v[i][c], other->particles().v[i][c]) << "particle " << i;
+      }
+    }
+  }
+}
+
 double column(const NamedValues& row, const std::string& name) {
   for (const auto& [k, v] : row)
     if (k == name) return v;

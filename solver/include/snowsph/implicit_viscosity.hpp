@@ -10,6 +10,10 @@
 // Wall particles carry Morris' no-slip velocity v_b = -(d_b/d_i) v_i (physics::no_slip_ratio), which only
 // adds (1 + d_b/d_i) c_ib to the diagonal, so the system stays symmetric; a wall particle's viscosity is taken
 // as the fluid particle's, so the pair coefficient is 2 mu_i.
+//
+// A solve gives the same bits on any number of threads: every sum over the fluid is taken by fixed blocks of
+// kSumRows rows (implicit_viscosity.cpp), so the threads' shares of the rows may follow their measured speed
+// (work_split.hpp) without touching the result.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -20,6 +24,7 @@
 #include "snowsph/kernel.hpp"
 #include "snowsph/neighbor_search.hpp"
 #include "snowsph/particles.hpp"
+#include "snowsph/work_split.hpp"
 
 namespace snowsph {
 
@@ -105,9 +110,10 @@ class ImplicitViscositySolver {
   // Called by every thread of solve()'s parallel region (implicit_viscosity.cpp says how they share the work).
   Vec3 product_row(const NeighborList& nl, const HugeVector<Vec3Padded>& x, std::size_t i) const;  // row i of A x
   void precondition_team(const Particles& P, const NeighborList& nl);  // z_ = M^-1 r_, IC or SGS
-  void preconditioned_sums_team(bool jacobi, bool restart, double* rz, double* rr);  // z, p, r.z, r.r
+  void preconditioned_sums_team(bool jacobi, bool restart, int rz_slot, int rr_slot);  // z, p, r.z, r.r
   void ic_apply_team();  // z_ = W L^-T L^-1 W r_, block by block
   void factorize(const Particles& P, const NeighborList& nl, std::uint64_t numbering);
+  void split_rows(const NeighborList& nl, int nt);  // rows_ for a team of nt
   Preconditioner pc_;
   int refactor_interval_ = 20, blocks_ = 1;
   const std::vector<std::uint32_t>* fluid_ = nullptr;  // the fluid indices of the current solve
@@ -123,10 +129,21 @@ class ImplicitViscositySolver {
   // The search direction, and copies of the starting x and of the guess, on 32 B per particle for the
   // product's loads.
   HugeVector<Vec3Padded> p_, x_padded_, g_padded_;
-  struct alignas(64) Partials { double s[16]; };  // one thread's partial sums, on lines of its own
-  std::vector<Partials> part_;
+  // The sums (dot products, norms) are added block by block: kSumRows fluid rows in order into one partial
+  // per block, then the partials in block order (implicit_viscosity.cpp). The blocks are the same whatever
+  // the thread count and whichever thread computes them, so the sums, and the solve, are too.
+  static constexpr std::size_t kSumRows = 128;
+  struct alignas(64) Partials { double s[16]; };  // one block's partial sums, on lines of its own
+  std::vector<Partials> part_;  // per block of kSumRows fluid rows
   std::size_t extent_ = 0;  // the vectors' size: the largest fluid index + 1 with a split list, else all particles
-  std::vector<std::size_t> rows_;  // thread t's rows of the CG loops: fluid[rows_[t] .. rows_[t + 1])
+  // Thread t's rows of the CG loops: fluid[rows_[t] .. rows_[t + 1]), whole blocks, cut by the rows' cost
+  // and split_'s shares, which follow each thread's measured time in the CG loops (work_split.hpp).
+  std::vector<std::size_t> rows_;
+  bool rows_sized_ = false;  // rows_ cut by split_'s shares (a whole team), so the CG's times can move them
+  WorkSplit split_;
+  std::vector<double> busy_;  // per thread: seconds in its CG loops during the last solve
+  std::vector<double> got_;   // per thread: the share of the rows' cost its whole blocks hold
+  std::vector<double> block_cost_;  // per summation block: its rows' cost (list entries, plus 8 per row)
   std::unique_ptr<Factor> ic_;
 };
 
