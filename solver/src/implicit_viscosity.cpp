@@ -176,10 +176,16 @@ void ImplicitViscositySolver::preconditioned_sums_team(bool jacobi, bool restart
     double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
     for (const std::size_t end = std::min(rows_[t + 1], (b + 1) * kSumRows); f < end; ++f) {
       const std::size_t i = fluid[f];
-      const Vec3 r = r_[i], z = jacobi ? r * (1.0 / diag_[i]) : z_[i];
-      z_[i] = z;
-      if (restart) p_[i].v = z;
-      for (int c = 0; c < 3; ++c) { srz[c] += r[c] * z[c]; srr[c] += r[c] * r[c]; }
+      // (component by component: copied as a Vec3, the row went through the stack in two differently sized
+      // pieces, and reading it back stalled)
+      const double inv_d = jacobi ? 1.0 / diag_[i] : 0.0;
+      for (int c = 0; c < 3; ++c) {
+        const double r = r_[i][c], z = jacobi ? r * inv_d : z_[i][c];
+        z_[i][c] = z;
+        if (restart) p_[i].v[c] = z;
+        srz[c] += r * z;
+        srr[c] += r * r;
+      }
     }
     for (int c = 0; c < 3; ++c) { part_[b].s[rz_slot + c] = srz[c]; part_[b].s[rr_slot + c] = srr[c]; }
   }
@@ -446,14 +452,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
       split_rows(nl, nt);
     }
     const std::size_t lo = rows_[me], hi = rows_[me + 1];
-    // body(f0, f1, part) for each of this thread's summation blocks: its rows [f0, f1) and its partials.
-    const auto each_block = [&](auto&& body) {
-      for (std::size_t b = lo / kSumRows, f0 = lo; f0 < hi; ++b) {
-        const std::size_t f1 = std::min(hi, (b + 1) * kSumRows);
-        body(f0, f1, part_[b].s);
-        f0 = f1;
-      }
-    };
+    // This thread's summation blocks: rows [f0, f1) of block b, its partials part_[b]. (Written out in each
+    // loop: as a lambda taking the loop's body, the preview's solve ran about 5 % slower on one thread.)
     const auto sum = [&](int slot, double out[3]) {
       out[0] = out[1] = out[2] = 0;
       for (std::size_t b = 0; b < nblocks; ++b)
@@ -463,7 +463,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     double rr[3], rz[3], pq[3];
     double busy = 0;  // this thread's seconds in the product and update loops (for split_)
     // |r|^2 at v, and at v + guess (r - A g), per component.
-    each_block([&](std::size_t f0, std::size_t f1, double* part) {
+    for (std::size_t b = lo / kSumRows, f0 = lo; f0 < hi; ++b) {
+      const std::size_t f1 = std::min(hi, (b + 1) * kSumRows);
+      double* part = part_[b].s;
       double s0[3] = {0, 0, 0}, sg[3] = {0, 0, 0};
       for (std::size_t f = f0; f < f1; ++f) {
         const std::size_t i = fluid[f];
@@ -475,7 +477,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
         }
       }
       for (int c = 0; c < 3; ++c) { part[kR0 + c] = s0[c]; part[kGuess + c] = sg[c]; }
-    });
+      f0 = f1;
+    }
 #pragma omp barrier
     sum(kR0, rr);
     const double r0_all = worst(rr);
@@ -507,7 +510,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
     while (worst(rr) > target && it < max_iter) {
       // q = A p, and p.q.
       double t0 = omp_get_wtime();
-      each_block([&](std::size_t f0, std::size_t f1, double* part) {
+      for (std::size_t b = lo / kSumRows, f0 = lo; f0 < hi; ++b) {
+        const std::size_t f1 = std::min(hi, (b + 1) * kSumRows);
+        double* part = part_[b].s;
         double s[3] = {0, 0, 0};
         for (std::size_t f = f0; f < f1; ++f) {
           const std::size_t i = fluid[f];
@@ -516,7 +521,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
           for (int c = 0; c < 3; ++c) s[c] += p[c] * q[c];
         }
         for (int c = 0; c < 3; ++c) part[kPq + c] = s[c];
-      });
+        f0 = f1;
+      }
       busy += omp_get_wtime() - t0;
 #pragma omp barrier
       sum(kPq, pq);
@@ -528,7 +534,9 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
         // One walk of the rows instead of two; z = D^-1 r is not stored: the new direction below takes it
         // from r again, by the same expression (the same bits as from a stored z). 5-10 % off the CG loop of
         // the Kato preview (in-process A/B, docs/performance-log.md, session 18).
-        each_block([&](std::size_t f0, std::size_t f1, double* part) {
+        for (std::size_t b = lo / kSumRows, f0 = lo; f0 < hi; ++b) {
+          const std::size_t f1 = std::min(hi, (b + 1) * kSumRows);
+          double* part = part_[b].s;
           double srz[3] = {0, 0, 0}, srr[3] = {0, 0, 0};
           for (std::size_t f = f0; f < f1; ++f) {
             const std::size_t i = fluid[f];
@@ -542,7 +550,8 @@ ViscousSolveStats ImplicitViscositySolver::solve(const Particles& P, const Neigh
             }
           }
           for (int c = 0; c < 3; ++c) { part[kRz + c] = srz[c]; part[kRr + c] = srr[c]; }
-        });
+          f0 = f1;
+        }
         busy += omp_get_wtime() - t0;
       } else {
         for (std::size_t f = lo; f < hi; ++f) {
