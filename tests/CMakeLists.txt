@@ -49,6 +49,17 @@ add_test(NAME cli.interrupt_cancels_run
 add_test(NAME cli.run_prints_stability_warnings
          COMMAND sh -c "rm -rf mw; $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/tests/data/mach-warning-2d.json --out mw --no-frames --threads 1 2>/dev/null | grep -q 'snowsph: warning: max speed .* is Mach'")
 
+# Peak memory per particle (VmHWM less the start's VmRSS: setup, simulation and two steps) of the CaseDambreak
+# tank with 3 x 10^5 fluid particles on 2 threads, so that a regression shows without the 10^6 bench (session
+# 16's setup search, found only in session 19, read 387 B here against 327). At 10^6 the same reads 293 B
+# (issue 8's target: 300); here the fixed part of the memory adds about 30 B. The bounds leave 7 %.
+foreach(nb_bound IN ITEMS "cell_scan;350" "verlet_list;680")
+  list(GET nb_bound 0 nb)
+  list(GET nb_bound 1 bound)
+  add_test(NAME memory.${nb}_peak_bytes_per_particle
+           COMMAND sh -c "$<TARGET_FILE:snowsph> bench --child dambreak --particles 300000 --neighbors ${nb} --threads 2 --steps 2 --repeats 1 --warmup 0 | awk '/^@bytes_per_particle / { b = $2 } END { printf \"peak %.1f B per particle (bound ${bound})\\n\", b; exit !(b > 0 && b <= ${bound}) }'")
+endforeach()
+
 # The job service over real HTTP on loopback (tests/service): in-process servers on free ports, and
 # `snowsph serve` as a child process for crash recovery and graceful shutdown.
 add_executable(test_service
