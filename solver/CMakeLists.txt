@@ -12,6 +12,7 @@ add_library(snowsph_core STATIC
   src/vtk_writer.cpp
   src/metrics.cpp
   src/implicit_viscosity.cpp
+  src/implicit_viscosity_ic.cpp
   src/flume.cpp
   src/avalanche.cpp
   src/snapshot_writer.cpp

@@ -1,12 +1,5 @@
 #include "snowsph/implicit_viscosity.hpp"
 
-// GCC 12 warns (-Wmaybe-uninitialized) inside Eigen's vectorised sqrt in IncompleteCholesky: a false positive
-// in the library's code, silenced for its headers only.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/SparseCore>
-#pragma GCC diagnostic pop
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +9,7 @@
 
 #include "snowsph/physics.hpp"
 #include "snowsph/partner_loads.hpp"
+#include "ic_factor.hpp"
 
 namespace snowsph {
 
@@ -23,137 +17,22 @@ namespace {
 // A solve needing more than this many times the iterations of the first solve on the current factor (plus
 // 2, for counts of a few) marks the factor stale: the next solve refactors.
 constexpr double kIterationRise = 2.0;
-constexpr std::size_t kMinBlock = 64;  // fewest unknowns per incomplete-Cholesky block
 }  // namespace
-
-// Incomplete Cholesky factor of each block, stored as compressed columns of L without the diagonal (kept
-// inverted apart), so the triangular solves read each column once for all three velocity components.
-struct ImplicitViscositySolver::Factor {
-  struct Block {
-    std::size_t begin = 0, end = 0;  // unknowns [begin, end) in fluid order
-    std::vector<int> col;            // column j's off-diagonal entries are row[col[j]] .. row[col[j+1]-1]
-    std::vector<int> row;
-    std::vector<double> val, inv_diag;
-  };
-  std::vector<Block> blocks;
-  std::vector<double> s;    // Eigen's scaling S per unknown (of the unit-diagonal matrix)
-  std::vector<double> w;    // W = S D^-1/2 with the current diagonal
-  std::vector<Vec3> y;      // work, per unknown
-  std::vector<std::vector<Eigen::Triplet<double>>> triplets;  // per block, kept for the next factorisation
-  std::vector<std::int32_t> unknown;
-  std::uint64_t numbering = 0;
-  std::size_t unknowns = 0, particles = 0;
-  int solves = 0;             // solves preconditioned with this factor
-  int first_iterations = 0;   // iterations of the first of them
-  bool stale = false, ok = false;
-};
 
 ImplicitViscositySolver::ImplicitViscositySolver(Preconditioner pc) : pc_(pc) {}
 ImplicitViscositySolver::~ImplicitViscositySolver() = default;
 ImplicitViscositySolver::ImplicitViscositySolver(ImplicitViscositySolver&&) noexcept = default;
 ImplicitViscositySolver& ImplicitViscositySolver::operator=(ImplicitViscositySolver&&) noexcept = default;
 
-// Assembles B = D^-1/2 (M + dt L) D^-1/2 over each block's fluid pairs (the coefficients apply() uses; wall
-// terms are in D) and factors it. Natural order: the particles are in cell order, and a fill-reducing
-// (minimum degree) order is known to weaken incomplete factorisations as preconditioners (Duff & Meurant 1989).
-void ImplicitViscositySolver::factorize(const Particles& P, const NeighborList& nl, std::uint64_t numbering) {
-  using IC = Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>;
-  if (!ic_) ic_ = std::make_unique<Factor>();
-  Factor& F = *ic_;
-  const std::vector<std::uint32_t>& fluid = *fluid_;
-  const std::size_t nf = fluid.size(), n = P.size();
-  const std::size_t nb = std::max<std::size_t>(1, std::min<std::size_t>(blocks_, nf / kMinBlock));
-  F.blocks.resize(nb);
-  F.triplets.resize(nb);
-  F.s.resize(nf);
-  F.w.resize(nf);
-  F.y.resize(nf);
-  std::vector<std::int32_t>& unknown = F.unknown;  // unknown number of each fluid particle, -1 for walls
-  unknown.assign(n, -1);
-  for (std::size_t f = 0; f < nf; ++f) unknown[fluid[f]] = static_cast<std::int32_t>(f);
-  bool ok = true;
-#pragma omp parallel for num_threads(static_cast<int>(nb)) schedule(static, 1) reduction(&& : ok)
-  for (std::size_t b = 0; b < nb; ++b) {
-    Factor::Block& B = F.blocks[b];
-    B.begin = nf * b / nb;
-    B.end = nf * (b + 1) / nb;
-    const std::size_t m = B.end - B.begin;
-    auto& t = F.triplets[b];
-    t.clear();
-    for (std::size_t f = B.begin; f < B.end; ++f) {
-      const std::size_t i = fluid[f];
-      const double si = 1.0 / std::sqrt(diag_[i]);
-      const int c = static_cast<int>(f - B.begin);
-      t.emplace_back(c, c, 1.0);
-      for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
-        const std::int32_t g = unknown[nl.index[k]];
-        if (g <= static_cast<std::int32_t>(f) || static_cast<std::size_t>(g) >= B.end || coef_[k] == 0) continue;
-        t.emplace_back(static_cast<int>(g - B.begin), c, -coef_[k] * si / std::sqrt(diag_[nl.index[k]]));
-      }
-    }
-    Eigen::SparseMatrix<double> A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
-    A.setFromTriplets(t.begin(), t.end());
-    IC ic;
-    ic.compute(A);
-    if (ic.info() != Eigen::Success) { ok = false; continue; }
-    Eigen::SparseMatrix<double> L = ic.matrixL();
-    L.makeCompressed();
-    B.col.assign(1, 0);
-    B.row.clear();
-    B.val.clear();
-    B.inv_diag.assign(m, 0.0);
-    for (Eigen::Index j = 0; j < L.outerSize(); ++j) {
-      for (Eigen::SparseMatrix<double>::InnerIterator it(L, j); it; ++it) {
-        if (it.row() == j) B.inv_diag[j] = 1.0 / it.value();
-        else { B.row.push_back(static_cast<int>(it.row())); B.val.push_back(it.value()); }
-      }
-      B.col.push_back(static_cast<int>(B.row.size()));
-    }
-    for (std::size_t f = B.begin; f < B.end; ++f) F.s[f] = ic.scalingS()[static_cast<Eigen::Index>(f - B.begin)];
-  }
-  F.ok = ok;
-  F.numbering = numbering;
-  F.unknowns = nf;
-  F.particles = n;
-  F.solves = 0;
-  F.first_iterations = 0;
-  F.stale = false;
-}
-
 // The solve's team functions below are called by every thread of solve()'s one parallel region (the region's
 // fork and join cost more than the work of a small product, and a solve makes a few dozen of them). Their
 // loops share the fluid in one contiguous block of rows per thread (faster at the paper resolution than
-// interleaved chunks of 256 rows: measured), cut where the blocks hold about equal numbers of list entries
-// (a product's cost; a spreading avalanche has sparse rows at its front and dense ones in its body), and the
-// same rows go to the same thread in every loop, so a row written in one loop is read by its own thread in
-// the next without a barrier. Barriers stand only where a thread reads other threads' rows (a product
-// gathers x_j) or their partial sums.
-
-// z = W L^-T L^-1 W r on each block; forward substitution by columns, then backward by columns of L (rows of
-// L^T). Serial within a block; the blocks run side by side. Reads every thread's r_: call after a barrier.
-void ImplicitViscositySolver::ic_apply_team() {
-  Factor& F = *ic_;
-  const std::vector<std::uint32_t>& fluid = *fluid_;
-  const int nb = static_cast<int>(F.blocks.size());
-#pragma omp for schedule(static, 1)
-  for (int b = 0; b < nb; ++b) {
-    const Factor::Block& B = F.blocks[b];
-    Vec3* y = F.y.data() + B.begin;
-    const std::size_t m = B.end - B.begin;
-    for (std::size_t f = B.begin; f < B.end; ++f) y[f - B.begin] = F.w[f] * r_[fluid[f]];
-    for (std::size_t j = 0; j < m; ++j) {
-      const Vec3 yj = y[j] * B.inv_diag[j];
-      y[j] = yj;
-      for (int k = B.col[j]; k < B.col[j + 1]; ++k) y[B.row[k]] -= B.val[k] * yj;
-    }
-    for (std::size_t j = m; j-- > 0;) {
-      Vec3 s = y[j];
-      for (int k = B.col[j]; k < B.col[j + 1]; ++k) s -= B.val[k] * y[B.row[k]];
-      y[j] = s * B.inv_diag[j];
-    }
-    for (std::size_t f = B.begin; f < B.end; ++f) z_[fluid[f]] = F.w[f] * y[f - B.begin];
-  }
-}
+// interleaved chunks of 256 rows: measured), whole summation blocks cut by list entries (a product's cost; a
+// spreading avalanche has sparse rows at its front and dense ones in its body) and the threads' speed
+// (split_rows()), and the same rows go to the same thread in every loop, so a row written in one loop is read
+// by its own thread in the next without a barrier. Barriers stand only where a thread reads other threads'
+// rows (a product gathers x_j) or their partial sums. The incomplete-Cholesky factor and its application
+// (ic_apply_team()) are in implicit_viscosity_ic.cpp.
 
 // Row i of (M + dt L) x: m_i x_i + sum_j c_ij (x_i - x_j), x_j = 0 for walls. The walls' entries of x are zero
 // (walls hold no unknowns), so the loop needs no test of j's kind; with a split list (the walls passive:
