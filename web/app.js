@@ -1,7 +1,7 @@
 // snowsph web page: submit runs, watch them, read their results. Talks only to the service that served it.
 // This file: the selection (URL hash), the submit form, the job list and polling, and start-up; shared pieces
 // are in core.js, a run's results in results.js, the SVG figures in plots.js.
-import { $, h, api, isNum, shortId, ACTIVE, state, rememberName, jobName, bodyName, progressText } from './core.js';
+import { $, h, api, isNum, shortId, ACTIVE, state, rememberName, jobName, bodyName, progressText, accessToken, setAccessToken } from './core.js';
 import { renderResults } from './results.js';
 
 const POLL_MS = 1000;
@@ -220,6 +220,15 @@ function buildBody() {
   return { body, clientErrors: errs };
 }
 
+// A 401: the service has a token and this tab has none (or a wrong one). Open the token field and focus it.
+function askForToken() {
+  const d = $('#token-field');
+  d.open = true;
+  const input = $('#token');
+  input.setAttribute('aria-invalid', 'true');
+  input.focus();
+}
+
 function clearErrors() {
   for (const e of document.querySelectorAll('[data-error-for]')) { e.hidden = true; e.textContent = ''; }
   for (const c of document.querySelectorAll('[aria-invalid]')) c.removeAttribute('aria-invalid');
@@ -283,8 +292,11 @@ async function submit(body) {
       if (matchMedia('(min-width: 901px)').matches && $('#results').getBoundingClientRect().top < 0) window.scrollTo({ top: 0 });
       poll(true);
     } else {
-      $('#submit-status').textContent = r.status === 422 ? 'The service rejected some values: see the messages.' : 'The run was not started.';
+      $('#submit-status').textContent = r.status === 422 ? 'The service rejected some values: see the messages.'
+        : r.status === 401 ? 'This service needs an access token: enter it under “Access token” and start again.'
+        : 'The run was not started.';
       showProblem(r.body, r.status);
+      if (r.status === 401) askForToken();
     }
   } catch (e) {
     $('#submit-status').textContent = '';
@@ -408,6 +420,7 @@ async function cancelJob(id) {
     if (now.ok && !ACTIVE.has(now.body?.status)) { upsertJob(now.body); return; }
     const r = await api(`/jobs/${encodeURIComponent(id)}`, { method: 'DELETE' });
     if (r.ok && r.body?.jobID) upsertJob(r.body);
+    else if (r.status === 401) askForToken();
     else if (!r.ok) alert(`Could not cancel: ${r.body?.detail ?? r.body?.title ?? r.status}`);
   } finally {
     if (btn) { btn.disabled = false; btn.textContent = 'Cancel'; }
@@ -459,6 +472,8 @@ async function start() {
   readHash();
   window.addEventListener('hashchange', () => { readHash(); refreshJobList(); renderResults(); });
   $('#run-form').addEventListener('submit', onFormSubmit);
+  $('#token').value = accessToken();
+  $('#token').addEventListener('input', (e) => { setAccessToken(e.target.value.trim()); e.target.removeAttribute('aria-invalid'); });
   $('#preset').addEventListener('change', onCaseChange);
   for (const r of document.querySelectorAll('input[name=resolution]')) r.addEventListener('change', onCaseChange);
   $('#json-fill').addEventListener('click', fillJson);

@@ -16,8 +16,20 @@ export function h(tag, attrs = {}, children = []) {
   return e;
 }
 
+// The access token of a service started with one (SNOWSPH_TOKEN or --token-file): the service asks for it on
+// every change (POST, DELETE). Kept for this tab only (sessionStorage: gone when the tab closes), and sent
+// only to this page's own origin, since every request here is same-origin.
+const TOKEN_KEY = 'snowsph.token';
+export function accessToken() { try { return sessionStorage.getItem(TOKEN_KEY) ?? ''; } catch { return ''; } }
+export function setAccessToken(t) {
+  try { if (t) sessionStorage.setItem(TOKEN_KEY, t); else sessionStorage.removeItem(TOKEN_KEY); } catch { /* private mode */ }
+}
+
 export async function api(path, opts = {}) {
-  const res = await fetch(path, { headers: { Accept: 'application/json', ...(opts.body ? { 'Content-Type': 'application/json' } : {}) }, ...opts });
+  const headers = { Accept: 'application/json', ...(opts.body ? { 'Content-Type': 'application/json' } : {}) };
+  const token = accessToken();
+  if (token) headers.Authorization = `Bearer ${token}`;
+  const res = await fetch(path, { ...opts, headers });
   let body = null;
   const text = await res.text();
   if (text) { try { body = JSON.parse(text); } catch { body = { detail: text }; } }

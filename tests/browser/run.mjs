@@ -6,6 +6,8 @@
 //   node tests/browser/run.mjs --url http://127.0.0.1:8080 --shots /tmp/shots   (an already running service)
 //
 // Options: --scenes DIR (presets), --case NAME (default kato-a, else dambreak-2d when there are no Kato presets),
+// --token T (the service's access token: the started service gets a random one unless given; with --url, the
+// running service's, if it has one),
 // --end-time S (the short run, default 0.2: long enough for several 1-s polls of the page while it runs),
 // --keep-data (keep the temp data dir), --chromium PATH.
 // Exit 0 pass, 1 fail, 77 skipped (no chromium or no playwright-core: run `make test`, which installs both).
@@ -32,6 +34,7 @@ fs.mkdirSync(SHOTS, { recursive: true });
 fs.rmSync(path.join(SHOTS, 'failure.png'), { force: true });   // only a failing run leaves one
 
 const sleep = (ms) => new Promise((ok) => setTimeout(ok, ms));
+const TOKEN = args.token ?? (args.url ? '' : `browser-test-${Math.random().toString(36).slice(2)}`);
 
 let server = null, dataDir = null, browser = null, failed = false;
 const serverLog = [];
@@ -68,7 +71,8 @@ async function main() {
                  '--data', dataDir, '--web', path.resolve(args.web)];
     if (args.scenes) cmd.push('--scenes', path.resolve(args.scenes));
     log('start', cmd.join(' '));
-    server = spawn(cmd[0], cmd.slice(1), { stdio: ['ignore', 'pipe', 'pipe'] });
+    // With a token, as a deployment beyond loopback runs: the page must ask for it and send it.
+    server = spawn(cmd[0], cmd.slice(1), { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, SNOWSPH_TOKEN: TOKEN } });
     for (const s of [server.stdout, server.stderr]) s.on('data', (d) => serverLog.push(String(d)));
     server.on('exit', (code, sig) => serverLog.push(`[service exited: ${code ?? sig}]\n`));
     const port = await waitFor('the service to print its address', async () => {
@@ -111,12 +115,30 @@ async function main() {
   check(await tanPhi.count() === 1 && await endTime.count() === 1, 'end time and tan φ fields exist');
   check(await page.locator('label[for]').count() >= 5, 'fields are labelled');
 
-  // ---- 2. an invalid value: the 422 problem's error shows next to its field
   const caseKey = args.case?.replace(/-preview$/, '') ?? (kato ? 'kato-a' : 'dambreak-2d');
   await page.selectOption('#preset', caseKey);
   if (kato) await page.check('input[name=resolution][value=preview]');
-  await tanPhi.fill('-1');
   const jobsBefore = (await (await fetch(`${base}/jobs?limit=1000`)).json()).numberMatched;
+
+  // ---- 1b. a service with a token: a run without it is refused (401) and the page asks for the token
+  if (TOKEN) {
+    check(await page.locator('#token-field').evaluate((d) => !d.open), 'the access-token field starts folded');
+    await page.click('#submit-btn');
+    await page.waitForFunction(() => document.querySelector('#token-field').open, null, { timeout: 10000 });
+    check(await page.evaluate(() => document.activeElement?.id === 'token'), 'a 401 opens the access-token field and focuses it');
+    check(/access token/i.test(await page.locator('#submit-status').textContent()), `the status line says a token is needed ("${(await page.locator('#submit-status').textContent()).trim()}")`);
+    check(/Unauthorized \(HTTP 401\)/.test(await page.locator('#form-errors').textContent()), 'the problem box shows the 401 problem');
+    await page.fill('#token', 'not-the-token');
+    await page.click('#submit-btn');
+    await page.waitForFunction(() => /not valid/.test(document.querySelector('#form-errors').textContent), null, { timeout: 10000 });
+    check(true, 'a wrong token is refused with "the bearer token is not valid"');
+    check((await (await fetch(`${base}/jobs?limit=1000`)).json()).numberMatched === jobsBefore, 'no run was created without the right token');
+    await page.fill('#token', TOKEN);
+    await page.screenshot({ path: path.join(SHOTS, 'token.png') });
+  }
+
+  // ---- 2. an invalid value: the 422 problem's error shows next to its field
+  await tanPhi.fill('-1');
   await page.click('#submit-btn');
   const tanErr = page.locator('[data-error-for="/material/tan_phi"]');
   await tanErr.waitFor({ state: 'visible', timeout: 10000 });
@@ -208,6 +230,7 @@ async function main() {
   await page.waitForSelector(`#job-list li[data-job="${jobId}"][data-status=successful].selected`, { timeout: 10000 });
   await page.waitForSelector('#results-body table.kv', { timeout: 10000 });
   check(true, 'after a reload the run list and the selected run\'s results are back');
+  if (TOKEN) check(await page.inputValue('#token') === TOKEN, 'the access token survives the reload (this tab\'s sessionStorage)');
 
   // ---- 6. narrow window: still one readable column, no horizontal scrolling
   await page.setViewportSize({ width: 420, height: 900 });
