@@ -190,6 +190,7 @@ void WorkerPool::run_job(store::JobStore& st, const store::JobRecord& job) {
       case RunStatus::Completed: {
         if (!res.frames.empty()) {
           std::vector<std::string> files{"frames.pvd"};
+          if (!res.boundary_frame.empty()) files.push_back(res.boundary_frame);
           files.insert(files.end(), res.frames.begin(), res.frames.end());
           write_tar(dir, files, dir / "frames.tar");
         }

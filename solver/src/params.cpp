@@ -24,6 +24,8 @@ const ParamSpec kParams[] = {
   {"/output/interval", T::Number, "s", "0.01", 0, 1e4, true, nullptr, nullptr, "Spacing of series.csv rows."},
   {"/output/frame_interval", T::Number, "s", "0.05", 0, 1e4, false, nullptr, nullptr,
    "Spacing of VTK frames; 0 writes none (the last state is always written when frames are on)."},
+  {"/output/boundary_every_frame", T::Bool, "", "false", 0, 0, false, nullptr, nullptr,
+   "false: the boundary, which does not move, is written once (frames/boundary.vtp with its density and pressure at the first frame, /Boundary in snapshots.h5) and the frames hold the snow only (about 8x smaller at the Kato paper resolution); true: every frame holds the boundary too, with its density and pressure then (wall and obstacle pressures over time)."},
   {"/limits", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "Hard caps, so that no run hangs."},
   {"/limits/max_steps", T::Integer, "-", "10000000", 1, 1e9, false, nullptr, nullptr, "Step cap."},
   {"/limits/max_wall_seconds", T::Number, "s", "3600", 0, 1e6, true, nullptr, nullptr, "Wall-clock cap."},

@@ -68,7 +68,10 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
   if (frames) std::filesystem::create_directories(opt.out_dir / "frames");
   std::unique_ptr<SnapshotWriter> h5;
   if (frames && opt.write_snapshots)
-    h5 = std::make_unique<SnapshotWriter>(opt.out_dir / "snapshots.h5", opt.scene_json, scene.solver.dim);
+    h5 = std::make_unique<SnapshotWriter>(opt.out_dir / "snapshots.h5", opt.scene_json, scene.solver.dim,
+                                          SnapshotOptions{scene.run.boundary_every_frame});
+  // The boundary does not move: unless asked for in every frame, it is written once, beside the first frame.
+  const bool boundary_once = !scene.run.boundary_every_frame && res.boundary_particles > 0;
   std::optional<AvalancheMonitor> avalanche;
   if (scene.flume) avalanche.emplace(*scene.flume, scene.solver);
   // Watches every series sample: Mach number, density ratio near its bounds, energy growth (warnings only;
@@ -87,11 +90,15 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
     char name[64];
     std::snprintf(name, sizeof name, "frames/frame_%05zu.vtp", pvd.size());
     const ParticleField p = sim.pressure_field();  // pulled as written: no copy of the frame
-    write_vtp(opt.out_dir / name, sim.particles(), p);
+    if (boundary_once && res.boundary_frame.empty()) {
+      write_vtp(opt.out_dir / "frames/boundary.vtp", sim.particles(), p, VtpPoints::Boundary);
+      res.boundary_frame = "frames/boundary.vtp";
+    }
+    write_vtp(opt.out_dir / name, sim.particles(), p, boundary_once ? VtpPoints::Fluid : VtpPoints::All);
     if (h5) h5->append(sim.time(), sim.particles(), p, sim.viscosity_field());
     pvd.emplace_back(sim.time(), name);
     res.frames.emplace_back(name);
-    write_pvd(opt.out_dir / "frames.pvd", pvd);
+    write_pvd(opt.out_dir / "frames.pvd", pvd, res.boundary_frame);
   };
 
   const RunControl& rc = scene.run;

@@ -89,6 +89,7 @@ SceneLoad parse_scene(const json& doc) {
   r.get("/artificial_viscosity"); r.get("/time_stepping"); r.get("/stability"); r.get("/boundary"); r.get("/metrics");
   s.run.output_interval = r.number("/output/interval", 0.01);
   s.run.frame_interval = r.number("/output/frame_interval", 0.05);
+  if (const json b = r.get("/output/boundary_every_frame"); b.is_boolean()) s.run.boundary_every_frame = b.get<bool>();
   s.run.max_steps = static_cast<std::int64_t>(r.number("/limits/max_steps", 1e7));
   s.run.max_wall_seconds = r.number("/limits/max_wall_seconds", 3600);
   if (const json ee = r.get("/error_estimate"); ee.is_boolean()) s.run.error_estimate = ee.get<bool>();

@@ -35,6 +35,26 @@ void blob(std::ofstream& out, std::size_t count, F value) {
   }
 }
 
+// The selected particles in index order, one after the other (no index list: a frame's memory stays a few
+// hundred kB whatever its size).
+struct Pick {
+  const Particles& P;
+  VtpPoints which;
+  std::size_t i = 0;
+  bool keep(std::size_t q) const {
+    return which == VtpPoints::All || (P.kind[q] == Kind::Fluid) == (which == VtpPoints::Fluid);
+  }
+  std::size_t count() const {
+    std::size_t n = 0;
+    for (std::size_t q = 0; q < P.size(); ++q) n += keep(q);
+    return n;
+  }
+  std::size_t next() {
+    while (!keep(i)) ++i;
+    return i++;
+  }
+};
+
 void commit(const std::filesystem::path& tmp, const std::filesystem::path& file) {
   std::error_code ec;
   std::filesystem::rename(tmp, file, ec);
@@ -43,12 +63,14 @@ void commit(const std::filesystem::path& tmp, const std::filesystem::path& file)
 
 }  // namespace
 
-void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure) {
-  write_vtp(file, P, [&](std::size_t i) { return i < pressure.size() ? pressure[i] : 0.0; });
+void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure,
+               VtpPoints which) {
+  write_vtp(file, P, [&](std::size_t i) { return i < pressure.size() ? pressure[i] : 0.0; }, which);
 }
 
-void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure) {
-  const std::size_t n = P.size();
+void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure,
+               VtpPoints which) {
+  const std::size_t n = Pick{P, which}.count();
   // The header announces each block's offset, so the sizes come first; the blocks below follow this order.
   const ArrayHead point_data[] = {{"velocity", "Float32", 3, 3 * n * sizeof(float)},
                                   {"density", "Float32", 1, n * sizeof(float)},
@@ -86,12 +108,23 @@ void write_vtp(const std::filesystem::path& file, const Particles& P, const Part
     if (!out) throw std::runtime_error("cannot write " + tmp.string());
     const std::string head = xml.str();
     out.write(head.data(), static_cast<std::streamsize>(head.size()));
-    blob<float>(out, 3 * n, [&](std::size_t k) { return static_cast<float>(P.v[k / 3][static_cast<int>(k % 3)]); });
-    blob<float>(out, n, [&](std::size_t i) { return static_cast<float>(P.rho[i]); });
-    blob<float>(out, n, [&](std::size_t i) { return pressure ? static_cast<float>(pressure(i)) : 0.0f; });
-    blob<std::uint8_t>(out, n, [&](std::size_t i) { return static_cast<std::uint8_t>(P.kind[i]); });
-    blob<std::uint32_t>(out, n, [&](std::size_t i) { return P.id[i]; });
-    blob<float>(out, 3 * n, [&](std::size_t k) { return static_cast<float>(P.x[k / 3][static_cast<int>(k % 3)]); });
+    // Each array walks the selection afresh; blob() asks for its values in order (a vector's components
+    // one after the other, so its particle advances every third value).
+    const auto per_particle = [&](auto field) {
+      return [&, field, pick = Pick{P, which}](std::size_t) mutable { return field(pick.next()); };
+    };
+    const auto per_component = [&](const std::vector<Vec3>& a) {
+      return [&a, pick = Pick{P, which}, i = std::size_t{0}](std::size_t k) mutable {
+        if (k % 3 == 0) i = pick.next();
+        return static_cast<float>(a[i][static_cast<int>(k % 3)]);
+      };
+    };
+    blob<float>(out, 3 * n, per_component(P.v));
+    blob<float>(out, n, per_particle([&](std::size_t i) { return static_cast<float>(P.rho[i]); }));
+    blob<float>(out, n, per_particle([&](std::size_t i) { return pressure ? static_cast<float>(pressure(i)) : 0.0f; }));
+    blob<std::uint8_t>(out, n, per_particle([&](std::size_t i) { return static_cast<std::uint8_t>(P.kind[i]); }));
+    blob<std::uint32_t>(out, n, per_particle([&](std::size_t i) { return P.id[i]; }));
+    blob<float>(out, 3 * n, per_component(P.x));
     blob<std::int64_t>(out, n, [](std::size_t i) { return static_cast<std::int64_t>(i); });
     blob<std::int64_t>(out, n, [](std::size_t i) { return static_cast<std::int64_t>(i + 1); });
     out << "\n  </AppendedData>\n</VTKFile>\n";
@@ -100,7 +133,8 @@ void write_vtp(const std::filesystem::path& file, const Particles& P, const Part
   commit(tmp, file);
 }
 
-void write_pvd(const std::filesystem::path& file, const std::vector<std::pair<double, std::string>>& entries) {
+void write_pvd(const std::filesystem::path& file, const std::vector<std::pair<double, std::string>>& entries,
+               const std::string& static_part) {
   const auto tmp = std::filesystem::path(file.string() + ".tmp");
   {
     std::ofstream out(tmp);
@@ -108,8 +142,11 @@ void write_pvd(const std::filesystem::path& file, const std::vector<std::pair<do
     out.precision(10);
     out << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
         << "  <Collection>\n";
-    for (const auto& [t, name] : entries)
+    for (const auto& [t, name] : entries) {
       out << "    <DataSet timestep=\"" << t << "\" group=\"\" part=\"0\" file=\"" << name << "\"/>\n";
+      if (!static_part.empty())
+        out << "    <DataSet timestep=\"" << t << "\" group=\"\" part=\"1\" file=\"" << static_part << "\"/>\n";
+    }
     out << "  </Collection>\n</VTKFile>\n";
   }
   commit(tmp, file);

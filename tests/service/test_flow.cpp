@@ -52,7 +52,8 @@ TEST(ServiceFlow, SubmitPollResultsAndDownloadEveryArtifact) {
   for (const auto& e : fs::recursive_directory_iterator(svc.dir / "jobs" / id))
     if (e.is_regular_file()) on_disk.insert(fs::relative(e.path(), svc.dir / "jobs" / id).generic_string());
   EXPECT_EQ(listed, on_disk);
-  for (const char* f : {"summary.json", "series.csv", "frames.pvd", "frames.tar"}) EXPECT_TRUE(listed.count(f)) << f;
+  for (const char* f : {"summary.json", "series.csv", "frames.pvd", "frames.tar", "frames/boundary.vtp"})
+    EXPECT_TRUE(listed.count(f)) << f;
   ASSERT_EQ(r.at("links").size(), r.at("artifacts").size());
 
   int vtp = 0;
@@ -68,7 +69,7 @@ TEST(ServiceFlow, SubmitPollResultsAndDownloadEveryArtifact) {
         << file;
     EXPECT_EQ(d.header("content-type"), service::mime_type_for(file)) << file;
     if (fs::path(file).extension() == ".vtp") {
-      ++vtp;
+      vtp += file != "frames/boundary.vtp";  // (the boundary, written once, is no frame of its own)
       EXPECT_NE(d.body.find("<VTKFile type=\"PolyData\""), std::string::npos) << file;
       EXPECT_NE(d.body.find("</VTKFile>"), std::string::npos) << file;
       const std::regex points("NumberOfPoints=\"([0-9]+)\"");

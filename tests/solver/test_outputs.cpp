@@ -91,6 +91,72 @@ TEST(Outputs, VtpLargerThanTheWriteBufferHoldsEveryValue) {
   EXPECT_EQ(bad, 0u);
 }
 
+// output.boundary_every_frame: every frame holds all particles, and no boundary file is written.
+TEST(Outputs, BoundaryEveryFrameWritesAllParticlesInEachFrame) {
+  const Scene s = snowsph::test::load_scene("dambreak-2d.json", {{"end_time", 0.01},
+                                                                 {"resolution", {{"dx", 0.05715 / 8}}},
+                                                                 {"output", {{"interval", 0.005}, {"frame_interval", 0.01},
+                                                                             {"boundary_every_frame", true}}}});
+  const auto dir = temp_dir("outputs-every");
+  RunOptions opt;
+  opt.out_dir = dir;
+  const RunResult res = run_scene(s, opt);
+  ASSERT_EQ(res.status, RunStatus::Completed);
+  ASSERT_GE(res.frames.size(), 2u);
+  EXPECT_TRUE(res.boundary_frame.empty());
+  EXPECT_FALSE(std::filesystem::exists(dir / "frames/boundary.vtp"));
+  EXPECT_EQ(slurp(dir / "frames.pvd").find("part=\"1\""), std::string::npos);
+  for (const auto& f : res.frames) check_vtp(slurp(dir / f), res.fluid_particles + res.boundary_particles);
+  const SnapshotFrame fr = read_snapshot_frame(dir / "snapshots.h5", 1);
+  EXPECT_EQ(fr.p.size(), res.fluid_particles + res.boundary_particles);
+}
+
+// A frame of one kind (the snow, or the boundary written once) holds exactly those particles, in index
+// order, with their own values, across the writer's pieces.
+TEST(Outputs, VtpOfOneKindHoldsThoseParticlesOnly) {
+  const std::size_t n = 140001;  // 70,001 fluid (even i) and 70,000 wall: each selection's vectors take 3 pieces
+  Particles P;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double q = static_cast<double>(i);
+    P.add({q, -q, 0.5 * q}, {2 * q, 0, -q}, 1000 + q, 0.1, i % 2 ? Kind::Wall : Kind::Fluid);
+  }
+  P.id.resize(n);
+  for (std::size_t i = 0; i < n; ++i) P.id[i] = static_cast<std::uint32_t>(i);
+  const auto dir = temp_dir("vtp-kind");
+  for (const VtpPoints which : {VtpPoints::Fluid, VtpPoints::Boundary}) {
+    const bool fluid = which == VtpPoints::Fluid;
+    write_vtp(dir / "f.vtp", P, [](std::size_t i) { return 3.0 * static_cast<double>(i); }, which);
+    const std::string text = slurp(dir / "f.vtp");
+    const std::size_t m = fluid ? (n + 1) / 2 : n / 2;
+    check_vtp(text, m);
+    const std::size_t data = text.find('_', text.find("<AppendedData")) + 1;
+    auto block = [&](const std::string& name) {
+      std::smatch sm;
+      EXPECT_TRUE(std::regex_search(text, sm, std::regex("Name=\"" + name + "\"[^>]*offset=\"(\\d+)\"")));
+      return text.data() + data + std::stoul(sm[1]) + sizeof(std::uint64_t);
+    };
+    const char* vel = block("velocity");
+    const char* pts = block("Points");
+    const char* prs = block("pressure");
+    const char* ids = block("id");
+    const char* kinds = block("kind");
+    std::size_t bad = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t i = 2 * k + (fluid ? 0 : 1);  // the k-th particle of that kind
+      float v[3], x[3], pr;
+      std::uint32_t id;
+      std::memcpy(v, vel + 12 * k, 12);
+      std::memcpy(x, pts + 12 * k, 12);
+      std::memcpy(&pr, prs + 4 * k, 4);
+      std::memcpy(&id, ids + 4 * k, 4);
+      const float q = static_cast<float>(i);
+      bad += v[0] != 2 * q || v[2] != -q || x[0] != q || x[1] != -q || pr != 3 * q || id != i ||
+             static_cast<std::uint8_t>(kinds[k]) != (fluid ? 0 : 1);
+    }
+    EXPECT_EQ(bad, 0u) << (fluid ? "fluid" : "boundary");
+  }
+}
+
 TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
   const Scene s = snowsph::test::load_scene("dambreak-2d.json", {{"end_time", 0.02},
                                                                  {"resolution", {{"dx", 0.05715 / 10}}},
@@ -106,8 +172,16 @@ TEST(Outputs, RunWritesParsableFramesSeriesAndSummary) {
   const std::string pvd = slurp(dir / "frames.pvd");
   for (const auto& f : res.frames) {
     EXPECT_NE(pvd.find(f), std::string::npos);
-    check_vtp(slurp(dir / f), res.fluid_particles + res.boundary_particles);
+    check_vtp(slurp(dir / f), res.fluid_particles);  // the snow (here water) only: the boundary is written once
   }
+  // The boundary once, listed beside every frame as the collection's part 1.
+  ASSERT_EQ(res.boundary_frame, "frames/boundary.vtp");
+  check_vtp(slurp(dir / res.boundary_frame), res.boundary_particles);
+  std::size_t listed = 0;
+  for (std::size_t at = pvd.find("part=\"1\" file=\"frames/boundary.vtp\""); at != std::string::npos;
+       at = pvd.find("part=\"1\" file=\"frames/boundary.vtp\"", at + 1))
+    ++listed;
+  EXPECT_EQ(listed, res.frames.size());
   // Water is inviscid: its snapshots carry pressure and no mu_eq (docs/output-format.md: only for materials
   // that compute it).
   const SnapshotFrame fr = read_snapshot_frame(dir / "snapshots.h5", 1);

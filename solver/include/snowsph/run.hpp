@@ -65,6 +65,7 @@ struct RunResult {
   Simulation::SolveStats viscous;  // implicit-viscosity statistics
   std::vector<NamedValues> series;  // the series.csv rows
   std::vector<std::string> frames;  // written VTK files, relative to out_dir
+  std::string boundary_frame;        // the boundary's VTK file, written once (empty: none, or in every frame)
   std::optional<AvalancheResult> avalanche;  // flume scenes
   std::size_t lost_particles = 0;   // removed by the loss rule
   double lost_mass = 0;             // kg

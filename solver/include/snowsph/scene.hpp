@@ -14,6 +14,7 @@ struct RunControl {
   double end_time = 1.0;              // simulated time to reach, s
   double output_interval = 0.01;      // series.csv row spacing, s
   double frame_interval = 0.05;       // VTK frame spacing, s; 0 writes no frames
+  bool boundary_every_frame = false;  // frames (VTK, HDF5) hold the boundary too; false: it is written once
   std::int64_t max_steps = 10'000'000;  // hard cap: a run never hangs
   double max_wall_seconds = 3600;     // hard cap on wall-clock time, s
   bool error_estimate = false;        // also run at 2 dx and 4 dx (error_estimate.hpp); flume scenes only
