@@ -133,11 +133,13 @@ void output_figures(const Simulation& sim, const Scene& scene, double dt) {
   const double row_s = since(t0);
   double frame_s = 0;
   {
-    SnapshotWriter h5(dir / "snapshots.h5", "{}", scene.solver.dim);
+    SnapshotWriter h5(dir / "snapshots.h5", "{}", scene.solver.dim, SnapshotOptions{scene.run.boundary_every_frame});
     for (int k = 0; k < 2; ++k) {
       t0 = clk::now();
       const ParticleField p = sim.pressure_field();  // as run_scene() writes them
-      write_vtp(dir / "frame.vtp", sim.particles(), p);
+      // (the snow only unless the scene asks for the boundary in every frame: run_scene() writes it once)
+      write_vtp(dir / "frame.vtp", sim.particles(), p,
+                scene.run.boundary_every_frame ? VtpPoints::All : VtpPoints::Fluid);
       h5.append(sim.time() + k, sim.particles(), p, sim.viscosity_field());
       frame_s = since(t0);
     }
