@@ -125,8 +125,10 @@ SceneLoad parse_scene(const json& doc) {
   c.material.solver_preconditioner = pc == "symmetric_gauss_seidel" ? Preconditioner::SymmetricGaussSeidel
                                      : pc == "incomplete_cholesky"  ? Preconditioner::IncompleteCholesky
                                                                     : Preconditioner::Jacobi;
-  c.material.solver_guess_last_step = r.get("/material/solver_initial_guess") != "explicit";
-  c.material.solver_guess_extrapolate = r.get("/material/solver_initial_guess") == "extrapolated";
+  const json guess = r.get("/material/solver_initial_guess");
+  c.material.solver_initial_guess = guess == "explicit"    ? InitialGuess::Explicit
+                                    : guess == "last_step" ? InitialGuess::LastStep
+                                                           : InitialGuess::Extrapolated;
   c.material.solver_refactor_interval = static_cast<int>(r.number("/material/solver_refactor_interval", 20));
   c.material.solver_max_iterations = static_cast<int>(r.number("/material/solver_max_iterations", 500));
   // Each model's keys belong to it alone, so a misplaced one is reported rather than silently unused.

@@ -427,8 +427,9 @@ bool Simulation::viscous_step(double dt) {
   const double picard_tol = cfg_.material.solver_picard_tolerance;
   int passes = 0;
   // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
-  const bool keep_prev = cfg_.material.solver_guess_extrapolate && cfg_.material.solver_guess_last_step &&
-                         outer == 1 && dv_last_.size() == nf && dv_numbering_ == numbering_;
+  const InitialGuess guess = cfg_.material.solver_initial_guess;
+  const bool keep_prev = guess == InitialGuess::Extrapolated && outer == 1 && dv_last_.size() == nf &&
+                         dv_numbering_ == numbering_;
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -447,12 +448,11 @@ bool Simulation::viscous_step(double dt) {
     }
     // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
     // while the numbering it is stored in is still the particles'.
-    const bool have_guess = cfg_.material.solver_guess_last_step && dv_last_.size() == nf &&
-                            dv_numbering_ == numbering_;
+    const bool have_guess = guess != InitialGuess::Explicit && dv_last_.size() == nf && dv_numbering_ == numbering_;
     // With one pass per step and the two last steps' changes at hand, the guess is their linear
     // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
     // is second order in dt rather than first.
-    const bool extrapolate = have_guess && cfg_.material.solver_guess_extrapolate && outer == 1 && dv_prev_ok_ &&
+    const bool extrapolate = have_guess && guess == InitialGuess::Extrapolated && outer == 1 && dv_prev_ok_ &&
                              dv_prev_.size() == nf;
     if (extrapolate) {
       dv_guess_.resize(nf);
@@ -462,7 +462,7 @@ bool Simulation::viscous_step(double dt) {
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
                                extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);
-    if (st.converged && cfg_.material.solver_guess_last_step) {
+    if (st.converged && guess != InitialGuess::Explicit) {
       if (dv_last_.size() != nf || dv_numbering_ != numbering_) dv_last_.assign(nf, Vec3{});
       dv_numbering_ = numbering_;
       // (The last pass's change is stored with the position update below, in one loop.)
@@ -507,7 +507,7 @@ bool Simulation::viscous_step(double dt) {
                            std::to_string(cfg_.material.solver_max_iterations) + " iterations"};
     return false;
   }
-  const bool store_guess = cfg_.material.solver_guess_last_step;  // (the solve converged: checked above)
+  const bool store_guess = guess != InitialGuess::Explicit;  // (the solve converged: checked above)
   if (keep_prev) dv_prev_.resize(nf);
 #pragma omp parallel for num_threads(threads_) schedule(static)
   for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {

@@ -129,8 +129,7 @@ nlohmann::json run_summary(const Scene& scene, const RunResult& r, int threads) 
                                            {"picard_passes_mean", r.viscous.steps ? static_cast<double>(r.viscous.picard_passes) / r.viscous.steps : 0.0},
                                            {"picard_passes_max", r.viscous.max_picard_passes},
                                            {"preconditioner", to_string(c.material.solver_preconditioner)},
-                                           {"initial_guess", !c.material.solver_guess_last_step ? "explicit"
-                                                             : c.material.solver_guess_extrapolate ? "extrapolated" : "last_step"},
+                                           {"initial_guess", to_string(c.material.solver_initial_guess)},
                                            {"factorizations", r.viscous.factorizations},
                                            {"factor_seconds", r.viscous.factor_seconds},
                                            {"cg_iterations_mean", static_cast<double>(r.viscous.iterations) / r.viscous.solves},

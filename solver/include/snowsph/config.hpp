@@ -43,15 +43,23 @@ inline const char* to_string(ViscosityTreatment t) { return t == ViscosityTreatm
 // mu eps from the velocity gradient (eq 26-28); explicit only, and inaccurate next to walls (docs/validation.md).
 enum class ViscousOperator { Morris, StressTensor };
 
-// The implicit solve's CG preconditioner (implicit_viscosity.hpp says what each costs).
 // Where the neighbours come from (cell_scan.hpp): a Verlet list built every few steps, or a scan of the grid's
 // cells at every evaluation (no list in memory; inviscid fluids only, the viscous forms walk the list).
 enum class NeighborStorage { VerletList, CellScan };
 
+// The implicit solve's CG preconditioner (implicit_viscosity.hpp says what each costs).
 enum class Preconditioner { Jacobi, SymmetricGaussSeidel, IncompleteCholesky };
 inline const char* to_string(Preconditioner p) {
   return p == Preconditioner::Jacobi ? "jacobi"
          : p == Preconditioner::SymmetricGaussSeidel ? "symmetric_gauss_seidel" : "incomplete_cholesky";
+}
+
+// Where the implicit solve's CG starts (material.solver_initial_guess): from the explicit velocities v*, from
+// v* plus the last solve's velocity change, or plus that change extrapolated from the last two steps,
+// 2 dv^n - dv^(n-1) (with one Picard pass only; with more, the last change).
+enum class InitialGuess { Explicit, LastStep, Extrapolated };
+inline const char* to_string(InitialGuess g) {
+  return g == InitialGuess::Explicit ? "explicit" : g == InitialGuess::LastStep ? "last_step" : "extrapolated";
 }
 
 struct Material {
@@ -63,8 +71,7 @@ struct Material {
   int solver_picard_iterations = 1;  // implicit bingham: most solves per step, mu_eq re-evaluated between them
   double solver_picard_tolerance = 1e-3;  // stop re-solving when the velocities change less than this, relative
   Preconditioner solver_preconditioner = Preconditioner::Jacobi;  // implicit: CG preconditioner
-  bool solver_guess_last_step = true;  // implicit: CG starts from v* + the last solve's change (else from v*)
-  bool solver_guess_extrapolate = true;  // ... or + 2 dv^n - dv^(n-1), with one Picard pass (initial_guess extrapolated)
+  InitialGuess solver_initial_guess = InitialGuess::Extrapolated;  // implicit: where CG starts
   int solver_refactor_interval = 20;  // implicit, incomplete_cholesky: most solves on one factor (0: no limit)
   double viscosity = 0.0;  // newtonian: dynamic viscosity mu, Pa s; 0 skips the viscous pass entirely
   rheology::BinghamMohrCoulomb bingham;  // bingham_mohr_coulomb parameters
