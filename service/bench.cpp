@@ -213,6 +213,38 @@ void print_cases(const std::vector<Case>& cases, const Figures floor[2], double 
   }
 }
 
+// Parallel efficiency with the 1- and 2-thread runs by turns in one process (bench::child_interleave), the
+// 1-thread runs pinned to each CPU in turn: t1 / (2 t2) against the faster CPU and the slower, and against
+// the two CPUs' speeds added up.
+void print_efficiency(const std::string& scenes) {
+  struct Row { const char* name; std::vector<std::string> args; };
+  const std::vector<Row> rows = {
+      {"dambreak 100k h=1.30", {"interleave", "--particles", "100000", "--steps", "5", "--rounds", "12"}},
+      {"CaseDambreak dp85 h=1.30", {"interleave", "--dp", "0.0085", "--obstacle", "1", "--steps", "5", "--rounds", "12"}},
+      {"kato-a-preview from 0.6 s", {"interleave", "--scene", scenes + "/kato-a-preview.json", "--from", "0.6", "--warmup", "0",
+                                     "--steps", "50", "--rounds", "12"}},
+      {"kato-a from 0 s", {"interleave", "--scene", scenes + "/kato-a.json", "--warmup", "0", "--steps", "10", "--rounds", "12"}}};
+  std::printf("\n== Parallel efficiency, 1 and 2 threads by turns in one process (bench --child interleave) ==\n"
+              "The 1-thread runs are pinned to each CPU in turn (the host runs one vCPU slower at times, session 19).\n"
+              "eff = t1 / (2 t2) against the faster CPU's t1 and the slower's; 'both': against the two CPUs'\n"
+              "speeds added, 1 / (t2 (1/t1a + 1/t1b)), the share of what the two could do together.\n");
+  std::printf("%-26s %16s %9s %9s %9s %9s %6s %5s\n", "case", "t1 per CPU (ms)", "t2 (ms)", "eff fast", "eff slow",
+              "eff both", "rounds", "load");
+  for (const Row& r : rows) {
+    const Figures f = child(r.args);
+    std::string t1;
+    for (const auto& [k, v] : f)
+      if (k.rfind("step_1t_cpu", 0) == 0) {
+        char b[32];
+        std::snprintf(b, sizeof b, "%s%.2f", t1.empty() ? "" : " / ", 1e3 * v);
+        t1 += b;
+      }
+    std::printf("%-26s %16s %9.2f %8.0f%% %8.0f%% %8.0f%% %6.0f %5.2f\n", r.name, t1.c_str(), 1e3 * get(f, "step_2t_s"),
+                100 * get(f, "eff_vs_fast"), 100 * get(f, "eff_vs_slow"), 100 * get(f, "eff_vs_both"), get(f, "rounds"),
+                get(f, "load"));
+  }
+}
+
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& args) {
@@ -221,13 +253,14 @@ int cmd_bench(const std::vector<std::string>& args) {
     if (args[1] == "dambreak") return bench::child_dambreak(rest);
     if (args[1] == "scene") return bench::child_scene(rest);
     if (args[1] == "flow") return bench::child_flow(rest);
+    if (args[1] == "interleave") return bench::child_interleave(rest);
     if (args[1] == "floor") return bench::child_floor(rest);
     throw UsageError("unknown bench child '" + args[1] + "'");
   }
   std::vector<std::size_t> sizes{10000, 100000, 1000000};
   int repeats = 0, nsteps = 0, kato_steps = 200;
   double h_factor = 1.3, flow_end = 0.5;
-  std::string scene, sections = "floor,flow,dambreak,case,kato";
+  std::string scene, sections = "floor,flow,dambreak,case,kato,efficiency";
   double end = 0.5;
   int threads = 2;
   bool repeats_given = false;
@@ -337,6 +370,7 @@ int cmd_bench(const std::vector<std::string>& args) {
                 steps_end * (get(f, "step_s") + get(f, "output_per_step_s")),
                 steps_end * (get(f, "step_s") + get(f, "output_per_step_s")) / 60);
   }
+  if (want("efficiency")) print_efficiency(dir);
   std::printf("\nload (1 min) at the end: %.2f\n", load1());
   return 0;
 }

@@ -14,6 +14,7 @@ using Figures = std::map<std::string, double>;
 int child_dambreak(const std::vector<std::string>& args);  // --particles N | --dp m, --h-factor, --obstacle, ...
 int child_scene(const std::vector<std::string>& args);     // --scene FILE --steps N --threads T
 int child_flow(const std::vector<std::string>& args);      // dam break from t = 0 to --end T: list reuse
+int child_interleave(const std::vector<std::string>& args);  // 1 and 2 threads by turns in one process: efficiency
 int child_floor(const std::vector<std::string>& args);     // STREAM triad and FMA chains, --threads T
 
 // The operation count of one particle-step of our evaluation (bench_floor.cpp; derived there from the loops).

@@ -1,6 +1,7 @@
 // The cases of `snowsph bench`, each run in a child process of its own (bench.hpp): the 3-D dam break at a
 // given particle count or spacing (with or without the CaseDambreak obstacle), a scene file from t = 0 (Kato
 // A), and the dam break in motion (how often the neighbour list is rebuilt once the water flows).
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <unistd.h>
@@ -227,7 +228,7 @@ struct Options {
   std::size_t particles = 100000;
   bool obstacle = false;
   NeighborStorage neighbors = NeighborStorage::VerletList;
-  int threads = 1, steps = 5, repeats = 5, warmup = 2;
+  int threads = 1, steps = 5, repeats = 5, warmup = 2, rounds = 10;
   std::string scene;
 };
 
@@ -251,6 +252,7 @@ Options parse(const std::vector<std::string>& args) {
     else if (a == "--repeats") o.repeats = int_option(a, v, 1, 1000);
     else if (a == "--warmup") o.warmup = int_option(a, v, 0, 1000000);
     else if (a == "--scene") o.scene = v;
+    else if (a == "--rounds") o.rounds = int_option(a, v, 1, 100000);
     else throw UsageError("bench child: unexpected argument '" + a + "'");
   }
   return o;
@@ -277,6 +279,91 @@ int child_scene(const std::vector<std::string>& args) {
   emit("end_time_s", load.scene->run.end_time);
   emit("from_s", o.from);
   return measure(*load.scene, o.threads, 0, 1, o.steps, o.from);  // one trajectory, timed from t = --from
+}
+
+// Parallel efficiency with both thread counts under the same host state. The efficiency t1 / (2 t2) from two
+// children is only as good as the host's steadiness between them (session 21's bench read 81-121 %), and on
+// this VM t1 also depends on which vCPU the thread runs on: at times one runs memory-bound loops about 1.5
+// times slower (session 19). So one process holds two simulations of the same scene, on 1 and on 2 threads,
+// and steps them by turns, --steps steps each, --rounds times; the 1-thread one is pinned to each allowed
+// CPU in turn (the 2-thread one runs on all). The results do not depend on the thread count
+// (docs/validation.md), so the two do the same work step for step. The efficiency is stated against the
+// faster CPU's single thread (the strict reading) and against the slower's. Case: the dam break's options,
+// or --scene FILE (optionally --from T: both first run on to T s, untimed).
+int child_interleave(const std::vector<std::string>& args) {
+  const Options o = parse(args);
+  Scene s;
+  if (!o.scene.empty()) {
+    const SceneLoad load = load_scene_file(o.scene);
+    if (!load.ok()) {
+      std::fprintf(stderr, "%s: %s", o.scene.c_str(), format_violations(load.violations).c_str());
+      return 2;
+    }
+    s = *load.scene;
+  } else {
+    s = dambreak(o.dx, o.particles, o.h_factor, o.obstacle);
+    s.solver.neighbors = o.neighbors;
+  }
+  // The 2-thread one first: its team's second thread inherits the affinity the process has now (all CPUs),
+  // not the single CPU the 1-thread runs are pinned to below.
+  Simulation two(s.solver, build_particles(s.solver, s.geometry), 2);
+  Simulation one(s.solver, build_particles(s.solver, s.geometry), 1);
+  cpu_set_t all;
+  CPU_ZERO(&all);
+  sched_getaffinity(0, sizeof all, &all);
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &all)) cpus.push_back(c);
+  const auto pin = [&](int c) {
+    cpu_set_t one_cpu;
+    CPU_ZERO(&one_cpu);
+    CPU_SET(c, &one_cpu);
+    sched_setaffinity(0, sizeof one_cpu, &one_cpu);
+  };
+  for (Simulation* sim : {&one, &two}) {
+    for (int w = 0; w < o.warmup && sim->step(); ++w) {}
+    while (sim->time() < o.from && !sim->diagnostic()) sim->step();
+  }
+  std::vector<std::vector<double>> t1(cpus.size());
+  std::vector<double> t2;
+  const auto timed = [&](Simulation& sim) {
+    const auto t0 = clk::now();
+    int done = 0;
+    while (done < o.steps && sim.step()) ++done;
+    return done == o.steps ? since(t0) / done : 0.0;
+  };
+  for (int r = 0; r < o.rounds && !one.diagnostic() && !two.diagnostic(); ++r) {
+    // (the order alternates, so neither always runs first after the other has filled the caches)
+    const std::size_t c = static_cast<std::size_t>(r / 2) % cpus.size();
+    const auto run_one = [&] { pin(cpus[c]); const double t = timed(one); sched_setaffinity(0, sizeof all, &all); return t; };
+    double s1, s2;
+    if (r % 2 == 0) { s1 = run_one(); s2 = timed(two); }
+    else { s2 = timed(two); s1 = run_one(); }
+    if (s1 > 0) t1[c].push_back(s1);
+    if (s2 > 0) t2.push_back(s2);
+  }
+  if (one.steps() != two.steps() || one.time() != two.time())
+    std::fprintf(stderr, "interleave: the two simulations parted (%lld / %lld steps)\n",
+                 static_cast<long long>(one.steps()), static_cast<long long>(two.steps()));
+  emit("particles", static_cast<double>(one.particles().size()));
+  emit("fluid", static_cast<double>(one.fluid_count()));
+  emit("rounds", static_cast<double>(t2.size()));
+  double fast = 0, slow = 0, rate = 0;  // rate: the CPUs' steps per second added up
+  for (std::size_t c = 0; c < cpus.size(); ++c) {
+    const double m = median(t1[c]);
+    emit("step_1t_cpu" + std::to_string(cpus[c]) + "_s", m);
+    if (m > 0) { fast = fast > 0 ? std::min(fast, m) : m; slow = std::max(slow, m); }
+    if (c < 2 && m > 0) rate += 1 / m;
+  }
+  const double m2 = median(t2);
+  emit("step_2t_s", m2);
+  emit("eff_vs_fast", m2 > 0 ? fast / (2 * m2) : 0);
+  emit("eff_vs_slow", m2 > 0 ? slow / (2 * m2) : 0);
+  // Against what the two CPUs could do together at their own speeds (equal to eff_vs_fast when they are equal):
+  // the share of the machine's throughput the 2-thread step gets.
+  emit("eff_vs_both", m2 > 0 && rate > 0 ? 1 / (rate * m2) : 0);
+  emit("sim_time_s", one.time());
+  return one.diagnostic() || two.diagnostic() ? 1 : 0;
 }
 
 // The dam break flowing from t = 0 to --end: list builds per step once the water moves (the skin's rule makes

@@ -14,7 +14,7 @@ const char* kUsage =
     "  study STUDY.json --out DIR [--threads N] [--only CASE,...] [--fresh]\n"
     "                                                         resolution ladders and sweeps (docs/studies.md)\n"
     "  params [--markdown]                                    list every scene parameter\n"
-    "  bench [--sizes N,...] [--sections floor,flow,dambreak,case,kato] [--kato-steps N]\n"
+    "  bench [--sizes N,...] [--sections floor,flow,dambreak,case,kato,efficiency] [--kato-steps N]\n"
     "        | bench --scene SCENE.json --end T [--threads N]  performance figures (docs/performance.md)\n"
     "  serve [--host H] [--port P] [--data DIR] [--workers N] [--threads-per-job M] [--token-file F]\n"
     "        [--scenes DIR] [--web DIR] [--max-particles N] [--max-queue N] [--max-body BYTES] [--http-threads N]\n"
