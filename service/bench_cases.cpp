@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -342,9 +343,15 @@ int child_interleave(const std::vector<std::string>& args) {
     if (s1 > 0) t1[c].push_back(s1);
     if (s2 > 0) t2.push_back(s2);
   }
-  if (one.steps() != two.steps() || one.time() != two.time())
-    std::fprintf(stderr, "interleave: the two simulations parted (%lld / %lld steps)\n",
-                 static_cast<long long>(one.steps()), static_cast<long long>(two.steps()));
+  // Same work only if the same state: the positions must agree to the bit (test bench.interleave_lockstep).
+  const auto& x1 = one.particles().x;
+  const auto& x2 = two.particles().x;
+  bool parted = one.steps() != two.steps() || one.time() != two.time() || x1.size() != x2.size();
+  for (std::size_t i = 0; !parted && i < x1.size(); ++i)
+    parted = std::memcmp(&x1[i], &x2[i], sizeof x1[i]) != 0;
+  if (parted)
+    std::fprintf(stderr, "interleave: the 1- and 2-thread simulations parted (%lld / %lld steps, t = %.9g / %.9g s)\n",
+                 static_cast<long long>(one.steps()), static_cast<long long>(two.steps()), one.time(), two.time());
   emit("particles", static_cast<double>(one.particles().size()));
   emit("fluid", static_cast<double>(one.fluid_count()));
   emit("rounds", static_cast<double>(t2.size()));
@@ -363,7 +370,8 @@ int child_interleave(const std::vector<std::string>& args) {
   // the share of the machine's throughput the 2-thread step gets.
   emit("eff_vs_both", m2 > 0 && rate > 0 ? 1 / (rate * m2) : 0);
   emit("sim_time_s", one.time());
-  return one.diagnostic() || two.diagnostic() ? 1 : 0;
+  emit("parted", parted ? 1 : 0);
+  return one.diagnostic() || two.diagnostic() ? 1 : parted ? 3 : 0;
 }
 
 // The dam break flowing from t = 0 to --end: list builds per step once the water moves (the skin's rule makes

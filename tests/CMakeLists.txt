@@ -49,6 +49,16 @@ add_test(NAME cli.interrupt_cancels_run
 add_test(NAME cli.run_prints_stability_warnings
          COMMAND sh -c "rm -rf mw; $<TARGET_FILE:snowsph> run ${PROJECT_SOURCE_DIR}/tests/data/mach-warning-2d.json --out mw --no-frames --threads 1 2>/dev/null | grep -q 'snowsph: warning: max speed .* is Mach'")
 
+# The bench's in-process efficiency (bench --child interleave) steps a 1-thread and a 2-thread simulation of one
+# scene by turns and needs them in the same state: it exits 3 when their positions part. So this is also a check
+# that a water run and an implicit snow run give the same bits on 1 and 2 threads, over many steps.
+add_test(NAME bench.interleave_lockstep_dambreak
+         COMMAND $<TARGET_FILE:snowsph> bench --child interleave --particles 20000 --steps 10 --rounds 4 --warmup 0)
+add_test(NAME bench.interleave_lockstep_kato_preview
+         COMMAND $<TARGET_FILE:snowsph> bench --child interleave --scene ${PROJECT_SOURCE_DIR}/scenes/kato-a-preview.json
+                 --steps 25 --rounds 4 --warmup 0)
+set_tests_properties(bench.interleave_lockstep_dambreak bench.interleave_lockstep_kato_preview PROPERTIES PROCESSORS 2)
+
 # Peak memory per particle (VmHWM less the start's VmRSS: setup, simulation and two steps) of the CaseDambreak
 # tank with 3 x 10^5 fluid particles on 2 threads, so that a regression shows without the 10^6 bench (session
 # 16's setup search, found only in session 19, read 387 B here against 327). At 10^6 the same reads 293 B
