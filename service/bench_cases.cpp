@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -327,19 +328,41 @@ int child_interleave(const std::vector<std::string>& args) {
   }
   std::vector<std::vector<double>> t1(cpus.size());
   std::vector<double> t2;
-  const auto timed = [&](Simulation& sim) {
+  // Each phase's seconds (Simulation::phase_times(): list, density, forces, viscous solve, the rest), summed
+  // over the timed steps: per CPU for the 1-thread runs, and for the 2-thread runs.
+  using Phases = std::array<double, 5>;
+  std::vector<Phases> ph1(cpus.size(), Phases{});
+  Phases ph2{};
+  std::vector<int> n1(cpus.size(), 0);
+  int n2 = 0;
+  const auto add_phases = [](const Simulation& sim, Phases& to) {
+    const auto& p = sim.phase_times();
+    const double rest = p.step - p.neighbors - p.density - p.forces - p.viscous;
+    const double v[5] = {p.neighbors, p.density, p.forces, p.viscous, rest};
+    for (int k = 0; k < 5; ++k) to[static_cast<std::size_t>(k)] += v[k];
+  };
+  const auto timed = [&](Simulation& sim, Phases& phases, int& counted) {
+    sim.reset_phase_times();
     const auto t0 = clk::now();
     int done = 0;
     while (done < o.steps && sim.step()) ++done;
-    return done == o.steps ? since(t0) / done : 0.0;
+    if (done != o.steps) return 0.0;
+    add_phases(sim, phases);
+    counted += done;
+    return since(t0) / done;
   };
   for (int r = 0; r < o.rounds && !one.diagnostic() && !two.diagnostic(); ++r) {
     // (the order alternates, so neither always runs first after the other has filled the caches)
     const std::size_t c = static_cast<std::size_t>(r / 2) % cpus.size();
-    const auto run_one = [&] { pin(cpus[c]); const double t = timed(one); sched_setaffinity(0, sizeof all, &all); return t; };
+    const auto run_one = [&] {
+      pin(cpus[c]);
+      const double t = timed(one, ph1[c], n1[c]);
+      sched_setaffinity(0, sizeof all, &all);
+      return t;
+    };
     double s1, s2;
-    if (r % 2 == 0) { s1 = run_one(); s2 = timed(two); }
-    else { s2 = timed(two); s1 = run_one(); }
+    if (r % 2 == 0) { s1 = run_one(); s2 = timed(two, ph2, n2); }
+    else { s2 = timed(two, ph2, n2); s1 = run_one(); }
     if (s1 > 0) t1[c].push_back(s1);
     if (s2 > 0) t2.push_back(s2);
   }
@@ -369,6 +392,16 @@ int child_interleave(const std::vector<std::string>& args) {
   // Against what the two CPUs could do together at their own speeds (equal to eff_vs_fast when they are equal):
   // the share of the machine's throughput the 2-thread step gets.
   emit("eff_vs_both", m2 > 0 && rate > 0 ? 1 / (rate * m2) : 0);
+  // The same against both CPUs, phase by phase (means over the timed steps): where the 2-thread step loses.
+  const char* names[5] = {"neighbors", "density", "forces", "viscous", "rest"};
+  for (std::size_t k = 0; k < 5; ++k) {
+    double r = 0;
+    for (std::size_t c = 0; c < cpus.size() && c < 2; ++c)
+      if (n1[c] > 0 && ph1[c][k] > 0) r += n1[c] / ph1[c][k];
+    const double p2 = n2 > 0 ? ph2[k] / n2 : 0;
+    emit(std::string("ph2_") + names[k] + "_s", p2);
+    emit(std::string("eff_both_") + names[k], p2 > 0 && r > 0 ? 1 / (r * p2) : 0);
+  }
   emit("sim_time_s", one.time());
   emit("parted", parted ? 1 : 0);
   return one.diagnostic() || two.diagnostic() ? 1 : parted ? 3 : 0;
