@@ -46,48 +46,60 @@ void check_vtp(const std::string& text, std::size_t expect_points) {
   }
   EXPECT_EQ(arrays, 8u);  // velocity, density, pressure, kind, id, Points, connectivity, offsets
 }
+
+// Particles whose values encode their index i (fluid at even i, walls at odd), for the tests below.
+Particles encoded_particles(std::size_t n) {
+  Particles P;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double q = static_cast<double>(i);
+    P.add({q, -q, 0.5 * q}, {2 * q, 0, -q}, 1000 + q, 0.1, i % 2 ? Kind::Wall : Kind::Fluid);
+  }
+  return P;
+}
+
+// The appended arrays of a .vtp written from encoded_particles() with pressure 3 i: point k must hold
+// particle i's values.
+struct EncodedFrame {
+  std::string text;
+  const char *vel, *pts, *prs, *ids, *kinds, *offs;
+  explicit EncodedFrame(std::string t) : text(std::move(t)) {
+    const std::size_t data = text.find('_', text.find("<AppendedData")) + 1;
+    // The block of array `name`: its values start 8 bytes (the UInt64 length) after its offset.
+    auto block = [&](const std::string& name) {
+      std::smatch m;
+      EXPECT_TRUE(std::regex_search(text, m, std::regex("Name=\"" + name + "\"[^>]*offset=\"(\\d+)\"")));
+      return text.data() + data + std::stoul(m[1]) + sizeof(std::uint64_t);
+    };
+    vel = block("velocity"); pts = block("Points"); prs = block("pressure");
+    ids = block("id"); kinds = block("kind"); offs = block("offsets");
+  }
+  bool holds(std::size_t k, std::size_t i) const {
+    float v[3], x[3], p;
+    std::uint32_t id;
+    std::int64_t off;
+    std::memcpy(v, vel + 12 * k, 12);
+    std::memcpy(x, pts + 12 * k, 12);
+    std::memcpy(&p, prs + 4 * k, 4);
+    std::memcpy(&id, ids + 4 * k, 4);
+    std::memcpy(&off, offs + 8 * k, 8);
+    const float q = static_cast<float>(i);
+    return v[0] == 2 * q && v[2] == -q && x[0] == q && x[1] == -q && x[2] == 0.5f * q && p == 3 * q && id == i &&
+           static_cast<std::uint8_t>(kinds[k]) == (i % 2) && off == static_cast<std::int64_t>(k + 1);
+  }
+};
 }  // namespace
 
 // A frame larger than the writer's buffer (65,536 values) goes out in pieces: each appended block holds every
 // particle's value where the header says, across the pieces (the values encode the particle).
 TEST(Outputs, VtpLargerThanTheWriteBufferHoldsEveryValue) {
   const std::size_t n = 70001;  // velocity and points: 3 n values, over 3 pieces
-  Particles P;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double q = static_cast<double>(i);
-    P.add({q, -q, 0.5 * q}, {2 * q, 0, -q}, 1000 + q, 0.1, i % 2 ? Kind::Wall : Kind::Fluid);
-  }
+  const Particles P = encoded_particles(n);
   const auto dir = temp_dir("vtp-big");
   write_vtp(dir / "f.vtp", P, [](std::size_t i) { return 3.0 * static_cast<double>(i); });
-  const std::string text = slurp(dir / "f.vtp");
-  check_vtp(text, n);
-  const std::size_t data = text.find('_', text.find("<AppendedData")) + 1;
-  // The block of array `name`: its values start 8 bytes (the UInt64 length) after its offset.
-  auto block = [&](const std::string& name) {
-    std::smatch m;
-    EXPECT_TRUE(std::regex_search(text, m, std::regex("Name=\"" + name + "\"[^>]*offset=\"(\\d+)\"")));
-    return text.data() + data + std::stoul(m[1]) + sizeof(std::uint64_t);
-  };
-  const char* vel = block("velocity");
-  const char* pts = block("Points");
-  const char* prs = block("pressure");
-  const char* ids = block("id");
-  const char* kinds = block("kind");
-  const char* offs = block("offsets");
+  const EncodedFrame f(slurp(dir / "f.vtp"));
+  check_vtp(f.text, n);
   std::size_t bad = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    float v[3], x[3], p;
-    std::uint32_t id;
-    std::int64_t off;
-    std::memcpy(v, vel + 12 * i, 12);
-    std::memcpy(x, pts + 12 * i, 12);
-    std::memcpy(&p, prs + 4 * i, 4);
-    std::memcpy(&id, ids + 4 * i, 4);
-    std::memcpy(&off, offs + 8 * i, 8);
-    const float q = static_cast<float>(i);
-    bad += v[0] != 2 * q || v[2] != -q || x[0] != q || x[1] != -q || x[2] != 0.5f * q || p != 3 * q || id != i ||
-           static_cast<std::uint8_t>(kinds[i]) != (i % 2) || off != static_cast<std::int64_t>(i + 1);
-  }
+  for (std::size_t i = 0; i < n; ++i) bad += !f.holds(i, i);
   EXPECT_EQ(bad, 0u);
 }
 
@@ -115,44 +127,16 @@ TEST(Outputs, BoundaryEveryFrameWritesAllParticlesInEachFrame) {
 // order, with their own values, across the writer's pieces.
 TEST(Outputs, VtpOfOneKindHoldsThoseParticlesOnly) {
   const std::size_t n = 140001;  // 70,001 fluid (even i) and 70,000 wall: each selection's vectors take 3 pieces
-  Particles P;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double q = static_cast<double>(i);
-    P.add({q, -q, 0.5 * q}, {2 * q, 0, -q}, 1000 + q, 0.1, i % 2 ? Kind::Wall : Kind::Fluid);
-  }
-  P.id.resize(n);
-  for (std::size_t i = 0; i < n; ++i) P.id[i] = static_cast<std::uint32_t>(i);
+  const Particles P = encoded_particles(n);
   const auto dir = temp_dir("vtp-kind");
   for (const VtpPoints which : {VtpPoints::Fluid, VtpPoints::Boundary}) {
     const bool fluid = which == VtpPoints::Fluid;
     write_vtp(dir / "f.vtp", P, [](std::size_t i) { return 3.0 * static_cast<double>(i); }, which);
-    const std::string text = slurp(dir / "f.vtp");
+    const EncodedFrame f(slurp(dir / "f.vtp"));
     const std::size_t m = fluid ? (n + 1) / 2 : n / 2;
-    check_vtp(text, m);
-    const std::size_t data = text.find('_', text.find("<AppendedData")) + 1;
-    auto block = [&](const std::string& name) {
-      std::smatch sm;
-      EXPECT_TRUE(std::regex_search(text, sm, std::regex("Name=\"" + name + "\"[^>]*offset=\"(\\d+)\"")));
-      return text.data() + data + std::stoul(sm[1]) + sizeof(std::uint64_t);
-    };
-    const char* vel = block("velocity");
-    const char* pts = block("Points");
-    const char* prs = block("pressure");
-    const char* ids = block("id");
-    const char* kinds = block("kind");
+    check_vtp(f.text, m);
     std::size_t bad = 0;
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t i = 2 * k + (fluid ? 0 : 1);  // the k-th particle of that kind
-      float v[3], x[3], pr;
-      std::uint32_t id;
-      std::memcpy(v, vel + 12 * k, 12);
-      std::memcpy(x, pts + 12 * k, 12);
-      std::memcpy(&pr, prs + 4 * k, 4);
-      std::memcpy(&id, ids + 4 * k, 4);
-      const float q = static_cast<float>(i);
-      bad += v[0] != 2 * q || v[2] != -q || x[0] != q || x[1] != -q || pr != 3 * q || id != i ||
-             static_cast<std::uint8_t>(kinds[k]) != (fluid ? 0 : 1);
-    }
+    for (std::size_t k = 0; k < m; ++k) bad += !f.holds(k, 2 * k + (fluid ? 0 : 1));  // the k-th of that kind
     EXPECT_EQ(bad, 0u) << (fluid ? "fluid" : "boundary");
   }
 }
