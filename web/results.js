@@ -49,6 +49,13 @@ function errorEstimateRows(e) {
   ];
 }
 
+// A run that never met the stop criterion: how fast it still was at the end, against the threshold.
+function notStopped(av) {
+  const s = av.stop;
+  if (!s || !isNum(s.final_speed_m_s)) return 'not stopped';
+  return `not stopped: ${fmt(s.speed_percentile)}th-percentile speed ${fmt(s.final_speed_m_s)} m/s at the end (stops below ${fmt(s.threshold_m_s)} m/s)`;
+}
+
 function summaryTables(res) {
   const av = res.avalanche;
   const out = [];
@@ -59,7 +66,7 @@ function summaryTables(res) {
       ...errorEstimateRows(res.error_estimate),
       ['Run-out beyond the slope foot', fmt(av.runout_from_foot_m), 'm', 'runout_from_foot_m'],
       ['Farthest particle s', fmt(av.front_max_m), 'm'],
-      ['Stop time', av.stop_time_s === null ? 'not stopped' : fmt(av.stop_time_s), av.stop_time_s === null ? '' : 's', 'stop_time_s'],
+      ['Stop time', av.stop_time_s === null ? notStopped(av) : fmt(av.stop_time_s), av.stop_time_s === null ? '' : 's', 'stop_time_s'],
       ['Max front speed', fmt(av.max_front_speed_m_s), 'm/s', 'max_front_speed_m_s'],
       isNum(av.peak_speed_max_m_s) ? ['Peak particle speed', fmt(av.peak_speed_max_m_s), 'm/s'] : null,
       av.obstacle_type ? ['Obstacle', av.obstacle_type.replace(/_/g, ' ') + (isNum(av.obstacle_s_m) ? ` at s = ${fmt(av.obstacle_s_m)} m` : '')] : null,

@@ -78,6 +78,8 @@ AvalancheResult AvalancheMonitor::finish(const Simulation& sim, double initial_m
   r.runout_from_foot_m = prof.point(r.runout_m).x - prof.corner_x();
   for (const double v : speed_) r.max_front_speed_m_s = std::max(r.max_front_speed_m_s, v);
   // Stop time: the sample after the last one still moving, if the run ends at rest.
+  r.stop_speed_m_s = flume_.metrics.stop_speed;
+  r.final_speed_percentile_m_s = p95_.empty() ? 0.0 : p95_.back();
   if (!p95_.empty() && p95_.back() < flume_.metrics.stop_speed) {
     std::size_t k = p95_.size();
     while (k > 0 && p95_[k - 1] < flume_.metrics.stop_speed) --k;

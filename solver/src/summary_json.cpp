@@ -36,6 +36,8 @@ nlohmann::json avalanche_json(const Flume& f, const AvalancheResult& a) {
       {"runout_from_foot_m", a.runout_from_foot_m},
       {"front_max_m", a.front_max_m},
       {"stop_time_s", opt(a.stop_time_s)},
+      {"stop", {{"speed_percentile", f.metrics.stop_percentile}, {"threshold_m_s", a.stop_speed_m_s},
+                {"final_speed_m_s", a.final_speed_percentile_m_s}}},
       {"max_front_speed_m_s", a.max_front_speed_m_s},
       {"front", {{"t_s", a.t_s}, {"s_p99_m", a.front_s_m}, {"s_max_m", a.front_max_s_m}, {"speed_m_s", a.front_speed_m_s}}},
       {"deposit", {{"cell_m", d.cell}, {"x0_m", d.x0}, {"y0_m", d.y0}, {"nx", d.nx}, {"ny", d.ny},

@@ -190,6 +190,9 @@ async function main() {
   if (kato) {
     await page.waitForSelector('#fig-front svg', { timeout: 10000 });
     check(await page.locator('#results-body tr[data-key=runout_m]').count() === 1, 'the summary table shows the run-out');
+    const stopText = (await page.locator('#results-body tr[data-key=stop_time_s] td').textContent()).trim();
+    check(/^\d|^not stopped: 95th-percentile speed [\d.]+ m\/s at the end \(stops below 0\.05 m\/s\)$/.test(stopText),
+          `the stop time, or how fast the snow still was at the end ("${stopText}")`);
     const pts = await page.locator(`#fig-front polyline.series-line[data-job="${jobId}"]`).getAttribute('points');
     check(pts && pts.trim().split(/\s+/).length >= 2, `front-position plot has a line for the run (${pts.trim().split(/\s+/).length} points)`);
     const map = page.locator('#fig-map svg');

@@ -227,6 +227,12 @@ TEST(KatoFlume, CaseARunsToTheEndWithConsistentMetricsAndOutputs) {
   }
   EXPECT_GT(a.runout_m, s.flume->profile.foot_s());
   EXPECT_GT(a.max_front_speed_m_s, 1.0);
+  // The stop criterion's speed at the end is the last series row's, and a stop time is given exactly when it
+  // is below the threshold (so a run that did not stop says how fast it still was).
+  EXPECT_EQ(a.final_speed_percentile_m_s, column(r.series.back(), "speed_p95_m_s"));
+  EXPECT_EQ(a.stop_time_s.has_value(), a.final_speed_percentile_m_s < a.stop_speed_m_s);
+  EXPECT_EQ(sum["avalanche"]["stop"]["final_speed_m_s"].get<double>(), a.final_speed_percentile_m_s);
+  EXPECT_EQ(sum["avalanche"]["stop"]["threshold_m_s"].get<double>(), s.flume->metrics.stop_speed);
   // The deposit lies on the run-out and the lower slope (within 1.5 m of the foot), inside the flume.
   ASSERT_TRUE(a.bounds_m);
   const FlumeProfile& prof = s.flume->profile;

@@ -24,6 +24,9 @@ namespace snowsph {
 struct AvalancheResult {
   double runout_m = 0, runout_from_foot_m = 0, front_max_m = 0;
   std::optional<double> stop_time_s;
+  // The stop criterion's speed percentile at the last sample and its threshold, m/s: how far from stopped a
+  // run that never stopped still was (stop_time_s is set exactly when the first is below the second).
+  double final_speed_percentile_m_s = 0, stop_speed_m_s = 0;
   double max_front_speed_m_s = 0;
   std::vector<double> t_s, front_s_m, front_max_s_m, front_speed_m_s;
   PlanGrid deposit, peak_speed;      // thickness, m; peak speed, m/s
