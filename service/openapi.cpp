@@ -113,7 +113,7 @@ json process_description(const std::filesystem::path& scenes_dir) {
        {{"summary", {{"title", "run-out summary (summary.json)"}, {"schema", {{"type", "object"}}}}},
         {"series.csv", file_out("time series", "text/csv")},
         {"frames.pvd", file_out("VTK frame collection (ParaView)", "application/xml")},
-        {"frames.tar", file_out("every VTK frame in one archive", "application/x-tar")},
+        {"frames.tar", file_out("every VTK frame, the boundary written once and the .pvd in one archive", "application/x-tar")},
         {"snapshots.h5", file_out("particle snapshots (HDF5), when the run writes them", "application/x-hdf5")},
         {"deposit.geojson", file_out("deposit footprint, flume scenes", "application/geo+json")},
         {"deposit.asc", file_out("deposit thickness grid (ESRI ASCII), flume scenes", "text/plain")}}},
