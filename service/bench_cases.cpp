@@ -142,7 +142,7 @@ void output_figures(const Simulation& sim, const Scene& scene, double dt) {
       const ParticleField p = sim.pressure_field();  // as run_scene() writes them
       // (the snow only unless the scene asks for the boundary in every frame: run_scene() writes it once)
       write_vtp(dir / "frame.vtp", sim.particles(), p,
-                scene.run.boundary_every_frame ? VtpPoints::All : VtpPoints::Fluid);
+                scene.run.boundary_every_frame ? ParticleGroup::All : ParticleGroup::Fluid);
       h5.append(sim.time() + k, sim.particles(), p, sim.viscosity_field());
       frame_s = since(t0);
     }

@@ -91,10 +91,10 @@ RunResult run_scene(const Scene& scene, const RunOptions& opt) {
     std::snprintf(name, sizeof name, "frames/frame_%05zu.vtp", pvd.size());
     const ParticleField p = sim.pressure_field();  // pulled as written: no copy of the frame
     if (boundary_once && res.boundary_frame.empty()) {
-      write_vtp(opt.out_dir / "frames/boundary.vtp", sim.particles(), p, VtpPoints::Boundary);
+      write_vtp(opt.out_dir / "frames/boundary.vtp", sim.particles(), p, ParticleGroup::Boundary);
       res.boundary_frame = "frames/boundary.vtp";
     }
-    write_vtp(opt.out_dir / name, sim.particles(), p, boundary_once ? VtpPoints::Fluid : VtpPoints::All);
+    write_vtp(opt.out_dir / name, sim.particles(), p, boundary_once ? ParticleGroup::Fluid : ParticleGroup::All);
     if (h5) h5->append(sim.time(), sim.particles(), p, sim.viscosity_field());
     pvd.emplace_back(sim.time(), name);
     res.frames.emplace_back(name);

@@ -105,29 +105,21 @@ void dataset(hid_t group, const char* name, hid_t file_type, hid_t mem_type, hsi
   if (units) string_attr(ds, "units", units);
 }
 
-// The particles one group holds, in index order (the boundary, the fluid, or all), and how many.
-enum class Group { Boundary, Fluid, All };
+// The particles one group holds (particles.hpp), and how many.
 struct Selection {
   const Particles& P;
-  Group group;
-  std::size_t count = 0;
-  Selection(const Particles& p, Group g) : P(p), group(g) {
-    for (const Kind k : P.kind) count += keep(k);
-  }
-  bool keep(Kind k) const { return group == Group::All || (k == Kind::Fluid) == (group == Group::Fluid); }
+  ParticleGroup group;
+  std::size_t count;
+  Selection(const Particles& p, ParticleGroup g) : P(p), group(g), count(GroupWalk{p, g}.count()) {}
 };
 
-// Dataset `name` of field(i) over the selected particles i. dataset() asks for its values in order, so the
-// next selected particle is found by walking on from the last one (no index list per particle).
+// Dataset `name` of field(i) over the selected particles i, in index order (dataset() asks for its values in
+// order).
 template <class T, class F>
 void column(hid_t g, const char* name, hid_t file_type, hid_t mem_type, const Selection& sel, F field,
             const char* units) {
-  std::size_t i = 0;
-  const auto next = [&](std::size_t) {
-    while (!sel.keep(sel.P.kind[i])) ++i;
-    return field(i++);
-  };
-  dataset<T>(g, name, file_type, mem_type, sel.count, next, units);
+  GroupWalk walk{sel.P, sel.group};
+  dataset<T>(g, name, file_type, mem_type, sel.count, [&](std::size_t) { return field(walk.next()); }, units);
 }
 
 void write_positions(hid_t g, const Selection& s) {
@@ -198,13 +190,13 @@ void SnapshotWriter::append(double time_s, const Particles& P, const ParticleFie
   H5Scope scope;
   const hid_t f = impl_->file;
   if (!options_.boundary_every_frame && !boundary_written_) {
-    const Selection b(P, Group::Boundary);
+    const Selection b(P, ParticleGroup::Boundary);
     H5Handle g(H5Gcreate2(f, "Boundary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group Boundary");
     write_positions(g, b);
     write_ids(g, b);
     boundary_written_ = true;
   }
-  const Selection c(P, options_.boundary_every_frame ? Group::All : Group::Fluid);
+  const Selection c(P, options_.boundary_every_frame ? ParticleGroup::All : ParticleGroup::Fluid);
   const std::string name = "Step#" + std::to_string(frames_);
   H5Handle g(H5Gcreate2(f, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose, "group " + name);
   scalar_attr<double>(g, "Time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time_s);

@@ -35,26 +35,6 @@ void blob(std::ofstream& out, std::size_t count, F value) {
   }
 }
 
-// The selected particles in index order, one after the other (no index list: a frame's memory stays a few
-// hundred kB whatever its size).
-struct Pick {
-  const Particles& P;
-  VtpPoints which;
-  std::size_t i = 0;
-  bool keep(std::size_t q) const {
-    return which == VtpPoints::All || (P.kind[q] == Kind::Fluid) == (which == VtpPoints::Fluid);
-  }
-  std::size_t count() const {
-    std::size_t n = 0;
-    for (std::size_t q = 0; q < P.size(); ++q) n += keep(q);
-    return n;
-  }
-  std::size_t next() {
-    while (!keep(i)) ++i;
-    return i++;
-  }
-};
-
 void commit(const std::filesystem::path& tmp, const std::filesystem::path& file) {
   std::error_code ec;
   std::filesystem::rename(tmp, file, ec);
@@ -64,13 +44,13 @@ void commit(const std::filesystem::path& tmp, const std::filesystem::path& file)
 }  // namespace
 
 void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure,
-               VtpPoints which) {
+               ParticleGroup which) {
   write_vtp(file, P, [&](std::size_t i) { return i < pressure.size() ? pressure[i] : 0.0; }, which);
 }
 
 void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure,
-               VtpPoints which) {
-  const std::size_t n = Pick{P, which}.count();
+               ParticleGroup which) {
+  const std::size_t n = GroupWalk{P, which}.count();
   // The header announces each block's offset, so the sizes come first; the blocks below follow this order.
   const ArrayHead point_data[] = {{"velocity", "Float32", 3, 3 * n * sizeof(float)},
                                   {"density", "Float32", 1, n * sizeof(float)},
@@ -111,10 +91,10 @@ void write_vtp(const std::filesystem::path& file, const Particles& P, const Part
     // Each array walks the selection afresh; blob() asks for its values in order (a vector's components
     // one after the other, so its particle advances every third value).
     const auto per_particle = [&](auto field) {
-      return [&, field, pick = Pick{P, which}](std::size_t) mutable { return field(pick.next()); };
+      return [&, field, pick = GroupWalk{P, which}](std::size_t) mutable { return field(pick.next()); };
     };
     const auto per_component = [&](const std::vector<Vec3>& a) {
-      return [&a, pick = Pick{P, which}, i = std::size_t{0}](std::size_t k) mutable {
+      return [&a, pick = GroupWalk{P, which}, i = std::size_t{0}](std::size_t k) mutable {
         if (k % 3 == 0) i = pick.next();
         return static_cast<float>(a[i][static_cast<int>(k % 3)]);
       };

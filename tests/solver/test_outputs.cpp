@@ -129,8 +129,8 @@ TEST(Outputs, VtpOfOneKindHoldsThoseParticlesOnly) {
   const std::size_t n = 140001;  // 70,001 fluid (even i) and 70,000 wall: each selection's vectors take 3 pieces
   const Particles P = encoded_particles(n);
   const auto dir = temp_dir("vtp-kind");
-  for (const VtpPoints which : {VtpPoints::Fluid, VtpPoints::Boundary}) {
-    const bool fluid = which == VtpPoints::Fluid;
+  for (const ParticleGroup which : {ParticleGroup::Fluid, ParticleGroup::Boundary}) {
+    const bool fluid = which == ParticleGroup::Fluid;
     write_vtp(dir / "f.vtp", P, [](std::size_t i) { return 3.0 * static_cast<double>(i); }, which);
     const EncodedFrame f(slurp(dir / "f.vtp"));
     const std::size_t m = fluid ? (n + 1) / 2 : n / 2;

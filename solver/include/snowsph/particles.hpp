@@ -43,4 +43,29 @@ struct Particles {
   }
 };
 
+// The particles an output holds: all, the fluid (snow, water) only, or the boundary (walls and obstacles)
+// only. The boundary does not move, so the VTK and HDF5 writers put it out once (docs/output-format.md).
+enum class ParticleGroup { All, Fluid, Boundary };
+
+// A group's particles in index order, one after the other: the writers ask for their values in order, so the
+// next one is found by walking on from the last (no index list: an output's memory stays a few hundred kB
+// whatever the particle count).
+struct GroupWalk {
+  const Particles& P;
+  ParticleGroup group;
+  std::size_t i = 0;
+  bool holds(std::size_t q) const {
+    return group == ParticleGroup::All || (P.kind[q] == Kind::Fluid) == (group == ParticleGroup::Fluid);
+  }
+  std::size_t count() const {
+    std::size_t n = 0;
+    for (std::size_t q = 0; q < P.size(); ++q) n += holds(q);
+    return n;
+  }
+  std::size_t next() {
+    while (!holds(i)) ++i;
+    return i++;
+  }
+};
+
 }  // namespace snowsph

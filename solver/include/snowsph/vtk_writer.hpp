@@ -12,15 +12,12 @@
 
 namespace snowsph {
 
-// Which particles a frame holds, in index order: all, the snow (fluid) only, or the boundary only. The
-// boundary does not move, so a run writes it once and its frames hold the snow (docs/output-format.md).
-enum class VtpPoints { All, Fluid, Boundary };
-
-// pressure(i), Pa (an empty function writes zeros); the vector form takes pressure[i] (0 past its end).
+// The particles of group `which`, in index order (a run writes the boundary once and its frames hold the
+// fluid); pressure(i), Pa (an empty function writes zeros); the vector form takes pressure[i] (0 past its end).
 void write_vtp(const std::filesystem::path& file, const Particles& P, const ParticleField& pressure,
-               VtpPoints which = VtpPoints::All);
+               ParticleGroup which = ParticleGroup::All);
 void write_vtp(const std::filesystem::path& file, const Particles& P, const std::vector<double>& pressure,
-               VtpPoints which = VtpPoints::All);
+               ParticleGroup which = ParticleGroup::All);
 
 // entries: (time in s, file name relative to the .pvd's folder), as part 0 of each time step. A non-empty
 // static_part (the boundary written once) is listed as part 1 of every time step, so ParaView shows it
