@@ -146,7 +146,7 @@ const ParamSpec kParams[] = {
   {"/flume/fillet_radius", T::Number, "m", "0.2", 0, 10, false, nullptr, nullptr,
    "Radius of the circular fillet that smooths the slope-floor joint (the experiment smoothed it with snow); an assumption."},
   {"/flume/loss_depth", T::Number, "m", "0.3", 0, 100, true, nullptr, nullptr,
-   "Snow this far below the flume surface level (it fell off a side or the end) is removed and counted as lost."},
+   "Snow this far below the flume surface level (it fell off a side or the end) is removed and counted as lost (at the next neighbour-list build, within 25 steps)."},
   {"/flume/release", T::Object, "", "{}", 0, 0, false, nullptr, nullptr, "The snow cube released at t = 0."},
   {"/flume/release/size", T::Vector, "m", "[0.3, 0.3, 0.3]", 0, 100, true, nullptr, nullptr,
    "Block size along x (downslope, horizontal), y and z."},

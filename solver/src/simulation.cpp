@@ -21,6 +21,7 @@ std::string Diagnostic::message() const {
 
 namespace {
 constexpr int kReorderInterval = 25;   // least steps between renumberings along the cell order
+constexpr int kLossWait = 25;          // most steps lost fluid waits for a list build before one is forced
 constexpr double kSkinFraction = kNeighborSkinFraction;
 
 // a <- a[order]; order may be shorter than a (particles left out are removed).
@@ -126,7 +127,8 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     if (valid) return;
   }
   bool renumbered = false;
-  if (allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval) {
+  // Renumbered when due, and whenever fluid is lost: the renumbering is what removes it (step()).
+  if (allow_reorder && (steps_ - last_reorder_step_ >= kReorderInterval || lost_since_step_ >= 0)) {
     reorder_by_cell();
     last_reorder_step_ = steps_;
     renumbered = true;
@@ -194,6 +196,7 @@ void Simulation::reorder_by_cell() {
     order.push_back(i);
   }
   const std::size_t nf_kept = order.size();
+  lost_since_step_ = -1;  // every lost particle has left
   if (!walls_in_order)
     for (const std::uint32_t i : cells)
       if (P_.kind[i] != Kind::Fluid) order.push_back(i);
@@ -284,14 +287,18 @@ double Simulation::mean_neighbors() {
 bool Simulation::step() {
   if (diag_) return false;
   PhaseClock timer{phase_.step};
-  // Lost fluid (the loss rule) leaves at the next renumbering; make that now, so a particle that fell off
-  // never travels on to the domain's edge.
+  // Lost fluid (the loss rule) leaves at the next list build that starts a step, which renumbers for it
+  // (update_neighbors); a build is forced when the rule first found fluid lost kLossWait steps ago. Until
+  // then it falls on, loss_depth below the surface and out of the flow's reach, and the flume's metrics count
+  // it off the flume (on_flume()). Before session 22 each step that found fluid lost forced a build at once:
+  // on the Kato A paper flume that was about 2,400 of the 4,300 builds up to 1.55 s. Over 0.35-0.6 s the step
+  // is now 25-30 % faster, with half the builds (docs/performance-log.md, session 22).
   bool lost = false;
   if (cfg_.loss.enabled)
     for (const std::uint32_t i : fluid_idx_)
       if (cfg_.loss.lost(P_.x[i])) { lost = true; break; }
-  if (lost) last_reorder_step_ = -1'000'000;
-  update_neighbors(true, lost);
+  if (lost && lost_since_step_ < 0) lost_since_step_ = steps_;
+  update_neighbors(true, lost && steps_ - lost_since_step_ >= kLossWait);
   const std::size_t n = P_.size();
   evaluate(cfg_.material.treatment != ViscosityTreatment::Implicit);
 

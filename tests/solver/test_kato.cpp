@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <functional>
 #include <numbers>
 #include <set>
@@ -176,6 +177,49 @@ TEST(KatoFlume, ImplicitRunGivesTheSameBitsOnAnyThreadCount) {
       }
     }
   }
+}
+
+// Snow that falls off the flume leaves at the next neighbour-list build that starts a step, at most 25 steps
+// (kLossWait in simulation.cpp) after the loss rule first finds it lost; the mass stays in balance at every
+// step. A short flume as wide as the release: the snow spills over the sides and off the far end.
+// Before session 22 each step that found a particle lost forced a list build of its own.
+TEST(KatoFlume, LostSnowLeavesWithinTheWaitAndTheMassBalances) {
+  const double end = 0.7;
+  const json patch = {{"end_time", end}, {"resolution", {{"dx", 0.04}}}, {"output", {{"frame_interval", 0}}},
+                      {"flume", {{"slope_length", 0.6}, {"runout_length", 0.2}, {"width", 0.4},
+                                 {"release", {{"size", {0.2, 0.4, 0.2}}, {"height", 0.16}}}}}};
+  const Scene s = load_scene("kato-a-preview.json", patch);
+  ASSERT_TRUE(s.solver.loss.enabled);
+  Simulation sim(s.solver, build_particles(s.solver, s.geometry), 2);
+  const double m0 = sim.total_mass();
+  std::map<std::uint32_t, std::int64_t> lost_at;  // id -> the step at whose end the rule first found it lost
+  std::size_t left = 0;
+  int waited_max = 0;
+  while (sim.time() < end) {
+    ASSERT_TRUE(sim.step());
+    const Particles& P = sim.particles();
+    std::set<std::uint32_t> present;
+    for (std::size_t i = 0; i < P.size(); ++i) {
+      if (!P.is_fluid(i)) continue;
+      present.insert(P.id[i]);
+      if (s.solver.loss.lost(P.x[i])) lost_at.emplace(P.id[i], sim.steps());
+    }
+    for (auto it = lost_at.begin(); it != lost_at.end();) {
+      const auto waited = static_cast<int>(sim.steps() - it->second);
+      waited_max = std::max(waited_max, waited);
+      if (!present.count(it->first)) { ++left; it = lost_at.erase(it); continue; }
+      // Found lost after step k, it leaves in step k + 1 + kLossWait at the latest (at that step's start).
+      ASSERT_LE(waited, 25) << "particle " << it->first << " still there " << waited << " steps after it was lost";
+      ++it;
+    }
+    ASSERT_EQ(sim.lost_count(), left);  // nothing leaves that was not found lost
+    ASSERT_NEAR(sim.total_mass() + sim.lost_mass(), m0, 1e-12 * m0);
+  }
+  std::printf("lost over the edge: %zu of %zu particles, the longest wait %d steps, %lld list builds in %lld steps\n",
+              left, left + sim.fluid_count(), waited_max, static_cast<long long>(sim.neighbor_list_builds()),
+              static_cast<long long>(sim.steps()));
+  EXPECT_GT(left, 50u);  // the sides fell off
+  EXPECT_GT(sim.fluid_count(), 0u);  // the middle landed on the slope
 }
 
 double column(const NamedValues& row, const std::string& name) {

@@ -181,6 +181,7 @@ class Simulation {
   std::vector<std::array<float, 3>> x_built_;
   double built_round_ = 0;
   std::int64_t last_reorder_step_ = -1'000'000;
+  std::int64_t lost_since_step_ = -1;  // the step that first found fluid lost since the last renumbering; -1: none
   std::uint64_t numbering_ = 0;  // counts renumberings (the viscous solver refactors on a change)
   std::int64_t list_builds_ = 0;
   std::vector<std::uint8_t> passive_;  // boundary particles: no boundary-boundary pairs
