@@ -228,7 +228,8 @@ void print_efficiency(const std::string& scenes) {
               "The 1-thread runs are pinned to each CPU in turn (the host runs one vCPU slower at times, session 19).\n"
               "eff = t1 / (2 t2) against the faster CPU's t1 and the slower's; 'both': against the two CPUs'\n"
               "speeds added, 1 / (t2 (1/t1a + 1/t1b)), the share of what the two could do together; the second line\n"
-              "gives that per phase of the step (Simulation::phase_times(); 'rest': predictor, corrector, time step).\n");
+              "gives t1 / (2 t2) per phase of the step, t1 over both CPUs' turns (Simulation::phase_times();\n"
+              "'rest': predictor, corrector, time step, check). Each turn's first step is not timed (cold caches).\n");
   std::printf("%-26s %16s %9s %9s %9s %9s %6s %5s\n", "case", "t1 per CPU (ms)", "t2 (ms)", "eff fast", "eff slow",
               "eff both", "rounds", "load");
   for (const Row& r : rows) {
@@ -243,16 +244,16 @@ void print_efficiency(const std::string& scenes) {
     std::printf("%-26s %16s %9.2f %8.0f%% %8.0f%% %8.0f%% %6.0f %5.2f\n", r.name, t1.c_str(), 1e3 * get(f, "step_2t_s"),
                 100 * get(f, "eff_vs_fast"), 100 * get(f, "eff_vs_slow"), 100 * get(f, "eff_vs_both"), get(f, "rounds"),
                 get(f, "load"));
-    // Where the 2-thread step loses: each phase's efficiency against both CPUs, and its 2-thread ms per step.
+    // Where the 2-thread step loses: each phase's t1 / (2 t2), and its 2-thread ms per step.
     std::string by;
     for (const char* ph : {"neighbors", "density", "forces", "viscous", "rest"}) {
       const double ms = 1e3 * get(f, std::string("ph2_") + ph + "_s");
       if (ms <= 0) continue;
       char b[64];
-      std::snprintf(b, sizeof b, "%s%s %.0f%% (%.2f ms)", by.empty() ? "" : ", ", ph, 100 * get(f, std::string("eff_both_") + ph), ms);
+      std::snprintf(b, sizeof b, "%s%s %.0f%% (%.2f ms)", by.empty() ? "" : ", ", ph, 100 * get(f, std::string("eff_phase_") + ph), ms);
       by += b;
     }
-    std::printf("%-26s against both, by phase: %s\n", "", by.c_str());
+    std::printf("%-26s by phase: %s\n", "", by.c_str());
   }
 }
 

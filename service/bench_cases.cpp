@@ -287,9 +287,9 @@ int child_scene(const std::vector<std::string>& args) {
 // children is only as good as the host's steadiness between them (session 21's bench read 81-121 %), and on
 // this VM t1 also depends on which vCPU the thread runs on: at times one runs memory-bound loops about 1.5
 // times slower (session 19). So one process holds two simulations of the same scene, on 1 and on 2 threads,
-// and steps them by turns, --steps steps each, --rounds times; the 1-thread one is pinned to each allowed
-// CPU in turn (the 2-thread one runs on all). The results do not depend on the thread count
-// (docs/validation.md), so the two do the same work step for step. The efficiency is stated against the
+// and steps them by turns, --steps timed steps each after one untimed, --rounds times; the 1-thread one is
+// pinned to each allowed CPU in turn (the 2-thread one runs on all). The results do not depend on the thread
+// count (docs/validation.md), so the two do the same work step for step. The efficiency is stated against the
 // faster CPU's single thread (the strict reading) and against the slower's. Case: the dam break's options,
 // or --scene FILE (optionally --from T: both first run on to T s, untimed).
 int child_interleave(const std::vector<std::string>& args) {
@@ -341,7 +341,11 @@ int child_interleave(const std::vector<std::string>& args) {
     const double v[5] = {p.neighbors, p.density, p.forces, p.viscous, rest};
     for (int k = 0; k < 5; ++k) to[static_cast<std::size_t>(k)] += v[k];
   };
+  // Each turn starts with one untimed step: the first step after the other simulation's turn finds its
+  // arrays out of cache (the paper case's equation of state read 0.94 ms per 2-thread step with 10 timed
+  // steps per turn and 0.30 with 50, docs/performance-log.md, session 23), and a run does not switch.
   const auto timed = [&](Simulation& sim, Phases& phases, int& counted) {
+    if (!sim.step()) return 0.0;
     sim.reset_phase_times();
     const auto t0 = clk::now();
     int done = 0;
@@ -392,15 +396,19 @@ int child_interleave(const std::vector<std::string>& args) {
   // Against what the two CPUs could do together at their own speeds (equal to eff_vs_fast when they are equal):
   // the share of the machine's throughput the 2-thread step gets.
   emit("eff_vs_both", m2 > 0 && rate > 0 ? 1 / (rate * m2) : 0);
-  // The same against both CPUs, phase by phase (means over the timed steps): where the 2-thread step loses.
+  // Phase by phase, where the 2-thread step loses: t1 / (2 t2) of each phase's seconds summed over the timed
+  // steps, the 1-thread ones over both CPUs' turns. The two simulations time the same steps (lockstep), so
+  // both sums hold the same work, the rare list builds of a case from rest included. (Until session 23 each
+  // CPU's turns were rated apart and added as speeds: a build falling in one CPU's turns only made the
+  // other's list phase look almost free, and the list's efficiency read 17 % on the dam break.)
   const char* names[5] = {"neighbors", "density", "forces", "viscous", "rest"};
   for (std::size_t k = 0; k < 5; ++k) {
-    double r = 0;
-    for (std::size_t c = 0; c < cpus.size() && c < 2; ++c)
-      if (n1[c] > 0 && ph1[c][k] > 0) r += n1[c] / ph1[c][k];
-    const double p2 = n2 > 0 ? ph2[k] / n2 : 0;
+    double s1 = 0;
+    int steps1 = 0;
+    for (std::size_t c = 0; c < cpus.size(); ++c) { s1 += ph1[c][k]; steps1 += n1[c]; }
+    const double p1 = steps1 > 0 ? s1 / steps1 : 0, p2 = n2 > 0 ? ph2[k] / n2 : 0;
     emit(std::string("ph2_") + names[k] + "_s", p2);
-    emit(std::string("eff_both_") + names[k], p2 > 0 && r > 0 ? 1 / (r * p2) : 0);
+    emit(std::string("eff_phase_") + names[k], p2 > 0 ? p1 / (2 * p2) : 0);
   }
   emit("sim_time_s", one.time());
   emit("parted", parted ? 1 : 0);
