@@ -329,12 +329,10 @@ int child_interleave(const std::vector<std::string>& args) {
   std::vector<std::vector<double>> t1(cpus.size());
   std::vector<double> t2;
   // Each phase's seconds (Simulation::phase_times(): list, density, forces, viscous solve, the rest), summed
-  // over the timed steps: per CPU for the 1-thread runs, and for the 2-thread runs.
+  // over the timed steps of each simulation (the 1-thread one's over both CPUs' turns).
   using Phases = std::array<double, 5>;
-  std::vector<Phases> ph1(cpus.size(), Phases{});
-  Phases ph2{};
-  std::vector<int> n1(cpus.size(), 0);
-  int n2 = 0;
+  Phases ph1{}, ph2{};
+  int n1 = 0, n2 = 0;
   const auto add_phases = [](const Simulation& sim, Phases& to) {
     const auto& p = sim.phase_times();
     const double rest = p.step - p.neighbors - p.density - p.forces - p.viscous;
@@ -360,7 +358,7 @@ int child_interleave(const std::vector<std::string>& args) {
     const std::size_t c = static_cast<std::size_t>(r / 2) % cpus.size();
     const auto run_one = [&] {
       pin(cpus[c]);
-      const double t = timed(one, ph1[c], n1[c]);
+      const double t = timed(one, ph1, n1);
       sched_setaffinity(0, sizeof all, &all);
       return t;
     };
@@ -396,17 +394,13 @@ int child_interleave(const std::vector<std::string>& args) {
   // Against what the two CPUs could do together at their own speeds (equal to eff_vs_fast when they are equal):
   // the share of the machine's throughput the 2-thread step gets.
   emit("eff_vs_both", m2 > 0 && rate > 0 ? 1 / (rate * m2) : 0);
-  // Phase by phase, where the 2-thread step loses: t1 / (2 t2) of each phase's seconds summed over the timed
-  // steps, the 1-thread ones over both CPUs' turns. The two simulations time the same steps (lockstep), so
-  // both sums hold the same work, the rare list builds of a case from rest included. (Until session 23 each
-  // CPU's turns were rated apart and added as speeds: a build falling in one CPU's turns only made the
-  // other's list phase look almost free, and the list's efficiency read 17 % on the dam break.)
+  // Phase by phase, where the 2-thread step loses: t1 / (2 t2) of each phase's mean over the timed steps.
+  // The two simulations time the same steps (lockstep), so both sums hold the same work, the rare list
+  // builds of a case from rest included. (Until session 23 each CPU's turns were rated apart: a build falling
+  // in one CPU's turns only made the list look almost free on the other, 17 % on the dam break.)
   const char* names[5] = {"neighbors", "density", "forces", "viscous", "rest"};
   for (std::size_t k = 0; k < 5; ++k) {
-    double s1 = 0;
-    int steps1 = 0;
-    for (std::size_t c = 0; c < cpus.size(); ++c) { s1 += ph1[c][k]; steps1 += n1[c]; }
-    const double p1 = steps1 > 0 ? s1 / steps1 : 0, p2 = n2 > 0 ? ph2[k] / n2 : 0;
+    const double p1 = n1 > 0 ? ph1[k] / n1 : 0, p2 = n2 > 0 ? ph2[k] / n2 : 0;
     emit(std::string("ph2_") + names[k] + "_s", p2);
     emit(std::string("eff_phase_") + names[k], p2 > 0 ? p1 / (2 * p2) : 0);
   }
