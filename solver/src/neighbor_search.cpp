@@ -264,7 +264,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   // Passive points are not searched (scanning 3^dim cells for each of many wall particles would cost more
   // than all the fluid); their lists are the transpose of the searched points' passive neighbours.
   std::vector<std::uint32_t>& fill = scratch_b_;  // passive points: list length, then next free slot
-  fill.assign(passive ? n : 0, 0);
+  fill.resize(passive ? n : 0);
   // Each thread counts its rows' passive partners in a counter array of its own, added up after the pass
   // (no atomic increment per passive partner).
   std::vector<std::uint32_t>& fill_t = scratch_c_;
@@ -285,12 +285,19 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     keep_size_ = keep_limit_;
   }
   std::atomic<std::size_t> keep_used{0};
+  // The offsets' blocked scan: each thread's block total, then their prefix (uint64: checked against 32 bits).
+  std::vector<std::uint64_t> block_end(static_cast<std::size_t>(nt) + 1, 0);
+  bool overflow = false;
+  std::atomic<std::size_t> transposed{0};  // chunks of rows claimed by the two ends of the walls' transposition
+  // One parallel region for the whole build (the first pass, the offsets, the second pass, the walls' lists):
+  // on the Kato preview a build of 3,690 fluid rows costs about a millisecond, and each region opened on two
+  // vCPUs about 3 us (docs/performance-log.md, session 23).
 #pragma omp parallel num_threads(nt)
   {
   std::vector<std::uint32_t> buf(2 * capacity);
   std::vector<std::uint32_t> chunk_hits;  // this chunk's rows' hits, until the chunk has its place in keep_
-  const auto t = static_cast<std::size_t>(omp_get_thread_num());
-  std::uint32_t* const my_fill = passive ? fill_t.data() + t * n : nullptr;
+  const int t = omp_get_thread_num(), team = omp_get_num_threads();
+  std::uint32_t* const my_fill = passive ? fill_t.data() + static_cast<std::size_t>(t) * n : nullptr;
   if (passive) std::fill(my_fill, my_fill + n, 0u);
 #pragma omp for schedule(dynamic, 1)
   for (std::size_t ch = 0; ch < chunks; ++ch) {
@@ -312,25 +319,36 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
       chunk_kept_[ch] = at;
     }
   }
-  if (passive) {  // (after the loop's barrier: every thread's counts are in)
-#pragma omp for schedule(static)
-    for (std::size_t j = 0; j < n; ++j) {
-      std::uint32_t c = 0;
-      for (int u = 0; u < nt; ++u) c += fill_t[static_cast<std::size_t>(u) * n + j];
-      fill[j] = c;
+  // (after the loop's barrier: every row's length and every thread's passive counts are in)
+  // The offsets, by a blocked scan of the list lengths: a searched point's is out.offset[i + 1] (the first
+  // pass's count), a passive point's the threads' counts of it added up (kept in fill[i]).
+  const auto lengths = [&](std::size_t i) {
+    if (!(passive && (*passive)[i])) return out.offset[i + 1];
+    std::uint32_t c = 0;
+    for (int u = 0; u < nt; ++u) c += fill_t[static_cast<std::size_t>(u) * n + i];
+    return fill[i] = c;
+  };
+  const std::size_t b = n * static_cast<std::size_t>(t) / team, e = n * (static_cast<std::size_t>(t) + 1) / team;
+  std::uint64_t sum = 0;
+  for (std::size_t i = b; i < e; ++i) sum += lengths(i);
+  block_end[static_cast<std::size_t>(t) + 1] = sum;
+#pragma omp barrier
+#pragma omp single
+  {
+    for (int u = 1; u <= team; ++u) block_end[static_cast<std::size_t>(u)] += block_end[static_cast<std::size_t>(u) - 1];
+    if (block_end[static_cast<std::size_t>(team)] > 0xFFFFFFF0u) overflow = true;
+    else out.index.resize(block_end[static_cast<std::size_t>(team)]);
+  }
+  if (!overflow) {
+    std::uint64_t at = block_end[static_cast<std::size_t>(t)];
+    for (std::size_t i = b; i < e; ++i) {
+      at += passive && (*passive)[i] ? fill[i] : out.offset[i + 1];  // (the length, read before it is overwritten)
+      out.offset[i + 1] = static_cast<std::uint32_t>(at);
     }
   }
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint64_t end = std::uint64_t{out.offset[i]} + (passive && (*passive)[i] ? fill[i] : out.offset[i + 1]);
-    if (end > 0xFFFFFFF0u) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
-    out.offset[i + 1] = static_cast<std::uint32_t>(end);
-  }
-  out.index.resize(out.offset[n]);
-#pragma omp parallel num_threads(nt)
-  {
-  std::vector<std::uint32_t> buf(2 * capacity);
-#pragma omp for schedule(dynamic, 1)
+#pragma omp barrier
+  if (!overflow) {
+#pragma omp for schedule(dynamic, 1) nowait
   for (std::size_t ch = 0; ch < chunks; ++ch) {
     const std::uint64_t at = chunk_kept_[ch];
     const std::uint32_t* src = at == kNotKept ? nullptr : keep_.get() + at;
@@ -351,19 +369,43 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     }
   }
   }
-  if (!passive) return;
-  for (std::size_t i = 0; i < n; ++i)
-    if (!searched(i)) out.split[i] = out.offset[i + 1];  // (a passive point's list, filled below: all active)
-  // Append each searched point to the lists of its passive neighbours in point order, so every list's order
-  // is fixed whatever the thread count. (Serial: two threads that each walked every row and wrote their
-  // half of the walls took twice as long; docs/performance-log.md, session 16.)
-  const auto& pas = *passive;
-  for (std::size_t i = 0; i < n; ++i) fill[i] = out.offset[i];
-  for (std::size_t i = 0; i < n; ++i) {
-    if (pas[i]) continue;
-    for (std::uint32_t k = out.split[i]; k < out.offset[i + 1]; ++k)  // i's passive partners
-      out.index[fill[out.index[k]]++] = static_cast<std::uint32_t>(i);
+  if (passive && !overflow) {
+    // Each searched point goes into the lists of its passive neighbours in point order, so every list's
+    // order is fixed whatever the thread count. Two threads share the work without counting: thread 0 takes
+    // chunks of rows from the front and fills each list from its start, thread 1 takes them from the back,
+    // in reverse, and fills each list from its end; the two meet where the lists are full. (Until session
+    // 24 this was serial: two threads that each walked every row and wrote their half of the walls took twice
+    // as long, session 16. Here each row is read once.) A third thread and more have nothing to do here.
+    std::uint32_t* const front = fill.data();
+    std::uint32_t* const back = nt > 1 ? fill_t.data() : nullptr;  // (the threads' counts are spent)
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!searched(i)) out.split[i] = out.offset[i + 1];  // (a passive point's list, filled below: all active)
+      front[i] = out.offset[i];
+      if (back) back[i] = out.offset[i + 1];
+    }
+    // (after the barrier: the second pass's rows and every list's two ends are in place)
+    const auto& pas = *passive;
+    std::uint32_t* const index = out.index.data();
+    std::size_t mine = 0;  // chunks this thread has taken from its end
+    const auto i32 = [](std::size_t i) { return static_cast<std::uint32_t>(i); };
+    while (t < 2 && transposed.fetch_add(1, std::memory_order_relaxed) < chunks) {
+      const std::size_t ch = t == 0 ? mine : chunks - 1 - mine;
+      ++mine;
+      const std::size_t r0 = ch * kChunk, r1 = std::min(n, (ch + 1) * kChunk);
+      if (t == 0) {
+        for (std::size_t i = r0; i < r1; ++i)
+          if (!pas[i])
+            for (std::uint32_t k = out.split[i]; k < out.offset[i + 1]; ++k) index[front[index[k]]++] = i32(i);
+      } else {
+        for (std::size_t i = r1; i-- > r0;)
+          if (!pas[i])
+            for (std::uint32_t k = out.split[i]; k < out.offset[i + 1]; ++k) index[--back[index[k]]] = i32(i);
+      }
+    }
   }
+  }
+  if (overflow) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
 }
 
 }  // namespace snowsph

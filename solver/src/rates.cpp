@@ -45,7 +45,7 @@ Sym3 Simulation::strain_rate(std::size_t i, const std::vector<Vec3>& vel) const 
 
 // Rates of change at the current state: continuity (eq 24) into drho_, momentum (eq 25, 35) into acc_ (or
 // acc_pairs_, the one-pass loop's).
-void Simulation::evaluate(bool viscosity_needed) {
+void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
   auto t_phase = Clock::now();
   const std::size_t n = P_.size();
   drho_.resize(n);
@@ -135,8 +135,8 @@ void Simulation::evaluate(bool viscosity_needed) {
     // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
     phase_.density += lap(t_phase);
     if (cfg_.neighbors == NeighborStorage::CellScan) scan_.refresh(x, threads_);
-    if (periodic) evaluate_fused<true>(viscous);
-    else evaluate_fused<false>(viscous);
+    if (periodic) evaluate_fused<true>(viscous, maxima);
+    else evaluate_fused<false>(viscous, maxima);
     phase_.forces += lap(t_phase);
     return;
   }

@@ -166,7 +166,7 @@ template <bool Periodic, bool Same, bool Diffuse>
 }  // namespace
 
 template <bool Periodic>
-void Simulation::evaluate_fused(bool viscous) {
+void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
   const std::uint8_t* wall = passive_.data();  // 1 for boundary particles
   const detail::Record* rec = records_.data();  // evaluate() wrote them for this state
   const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
@@ -311,22 +311,33 @@ void Simulation::evaluate_fused(bool viscous) {
   // flume, this pass 13-16 % faster there. (Both lambdas inlined by force: without it the pass ran 13 %
   // slower.) Each thread's time here moves the blocks' cuts (work_split.hpp): when the host runs one vCPU
   // slower, the faster thread takes more rows, in this loop and in every loop over for_each_active().
+  // The time step's maxima over the fluid's rows just computed, by the thread that computed them: no barrier,
+  // no region of its own (for_each_fluid_slot() gives each thread the same fluid as for_each_active()).
+  const bool want_maxima = maxima && fluid_idx_.size() == n_fluid_;
   bool whole_team = true;
-#pragma omp parallel num_threads(threads_) reduction(max : mu_max)
+  double v_max = 0, a_max = 0;
+#pragma omp parallel num_threads(threads_) reduction(max : mu_max, v_max, a_max)
   {
     const double t0 = omp_get_wtime();
     for_each_active([&](std::size_t i) __attribute__((always_inline)) { mu_max = std::max(mu_max, row(i)); });
     const int t = omp_get_thread_num();
     if (omp_get_num_threads() == threads_) busy_[static_cast<std::size_t>(t)] = omp_get_wtime() - t0;
     else if (t == 0) whole_team = false;  // (a smaller team: equal blocks, no timing)
+    if (want_maxima)
+      for_each_fluid_slot([&](std::size_t f) {
+        const std::size_t i = fluid_idx_[f];
+        v_max = std::max(v_max, norm(P_.v[i]));
+        a_max = std::max(a_max, norm(accel(i)));
+      });
   }
+  if (want_maxima) *maxima = RateMaxima{v_max, a_max, true};
   if (whole_team) split_.rebalance(busy_.data());
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;
   mu_max_ = mu_max;
 }
 
-template void Simulation::evaluate_fused<true>(bool);
-template void Simulation::evaluate_fused<false>(bool);
+template void Simulation::evaluate_fused<true>(bool, RateMaxima*);
+template void Simulation::evaluate_fused<false>(bool, RateMaxima*);
 
 }  // namespace snowsph

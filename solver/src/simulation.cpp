@@ -69,6 +69,7 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
       B_(cfg.tait_B()),
       c0_(cfg.c0()) {
   if (!(c0_ > 0)) throw std::invalid_argument("sound speed c0 must be positive (gravity and depth both zero?)");
+  moved_t_.resize(static_cast<std::size_t>(threads_));
   if (cfg.neighbors == NeighborStorage::CellScan && cfg.material.viscous())
     throw std::invalid_argument("neighbors = cell_scan needs an inviscid material: the viscous terms walk a stored list");
   if (!cfg.material.viscous()) {
@@ -95,9 +96,20 @@ Simulation::Simulation(const SolverConfig& cfg, Particles initial, int threads)
   update_neighbors(true, true);
 }
 
-void Simulation::update_neighbors(bool allow_reorder, bool force) {
+Simulation::Moved Simulation::merged_moved() const {
+  Moved m = moved_t_[0];
+  for (int t = 1; t < moved_team_; ++t) {
+    const Moved& o = moved_t_[static_cast<std::size_t>(t)];
+    m.d2 = std::max(m.d2, o.d2);
+    m.lo = {std::min(m.lo.x, o.lo.x), std::min(m.lo.y, o.lo.y), std::min(m.lo.z, o.lo.z)};
+    m.hi = {std::max(m.hi.x, o.hi.x), std::max(m.hi.y, o.hi.y), std::max(m.hi.z, o.hi.z)};
+  }
+  return m;
+}
+
+void Simulation::update_neighbors(bool allow_reorder, bool force, const Moved* moved) {
   PhaseClock timer{phase_.neighbors};
-  if (!force && x_built_.size() == fluid_idx_.size()) {
+  if (!force && moved_known()) {
     // The list stays complete while no pair can have closed in by more than the skin: verlet_list_holds()
     // (neighbor_search.hpp), with the walls fixed. The cell scan keeps the plain rule |d| <= skin/2: it scans
     // within 2h + skin/2 of a point's current position, so each of its partners may have moved skin/2 only.
@@ -110,20 +122,18 @@ void Simulation::update_neighbors(bool allow_reorder, bool force) {
     const bool reorder_due = allow_reorder && steps_ - last_reorder_step_ >= kReorderInterval;
     const double lim = (reorder_due ? 0.5 : 1.0) * skin_ - 2.0 * built_round_;
     const std::size_t nf = fluid_idx_.size();
-    const Vec3 o = cfg_.domain.min;
-    constexpr double big = std::numeric_limits<double>::infinity();
-    double dmax2 = 0, hx = -big, hy = -big, hz = -big, lx = big, ly = big, lz = big;
-#pragma omp parallel for num_threads(threads_) reduction(max : dmax2, hx, hy, hz) reduction(min : lx, ly, lz)
-    for (std::size_t f = 0; f < nf; ++f) {
-      const auto& b = x_built_[f];
-      const Vec3 d = search_.displacement(P_.x[fluid_idx_[f]], Vec3{o.x + b[0], o.y + b[1], o.z + b[2]});
-      dmax2 = std::max(dmax2, dot(d, d));
-      hx = std::max(hx, d.x); hy = std::max(hy, d.y); hz = std::max(hz, d.z);
-      lx = std::min(lx, d.x); ly = std::min(ly, d.y); lz = std::min(lz, d.z);
+    if (!moved) {
+#pragma omp parallel num_threads(threads_)
+      {
+        Moved m;
+        for_each_fluid_slot([&](std::size_t f) { m.add(moved_since_build(f)); });
+        keep_moved(m);
+      }
     }
+    const Moved m = moved ? *moved : merged_moved();
     const bool valid = cfg_.neighbors == NeighborStorage::CellScan
-                           ? dmax2 <= 0.25 * lim * lim
-                           : nf == 0 || verlet_list_holds(dmax2, Vec3{hx - lx, hy - ly, hz - lz}, lim);
+                           ? m.d2 <= 0.25 * lim * lim
+                           : nf == 0 || verlet_list_holds(m.d2, m.hi - m.lo, lim);
     if (valid) return;
   }
   bool renumbered = false;
@@ -293,24 +303,36 @@ bool Simulation::step() {
   // it off the flume (on_flume()). Before session 22 each step that found fluid lost forced a build at once:
   // on the Kato A paper flume that was about 2,400 of the 4,300 builds up to 1.55 s. Over 0.35-0.6 s the step
   // is now 25-30 % faster, with half the builds (docs/performance-log.md, session 22).
+  // One loop for the loss rule and the list's check (each in a parallel region of its own until session 24).
   bool lost = false;
-  if (cfg_.loss.enabled)
-    for (const std::uint32_t i : fluid_idx_)
-      if (cfg_.loss.lost(P_.x[i])) { lost = true; break; }
+  const bool loss = cfg_.loss.enabled, known = moved_known();
+#pragma omp parallel num_threads(threads_) reduction(|| : lost)
+  {
+    Moved m;
+    for_each_fluid_slot([&](std::size_t f) {
+      if (loss && !lost) lost = cfg_.loss.lost(P_.x[fluid_idx_[f]]);
+      if (known) m.add(moved_since_build(f));
+    });
+    keep_moved(m);
+  }
   if (lost && lost_since_step_ < 0) lost_since_step_ = steps_;
-  update_neighbors(true, lost && steps_ - lost_since_step_ >= kLossWait);
+  const Moved moved_at_start = merged_moved();
+  update_neighbors(true, lost && steps_ - lost_since_step_ >= kLossWait, known ? &moved_at_start : nullptr);
   const std::size_t n = P_.size();
-  evaluate(cfg_.material.treatment != ViscosityTreatment::Implicit);
+  RateMaxima maxima;
+  evaluate(cfg_.material.treatment != ViscosityTreatment::Implicit, &maxima);
 
-  // Time step from the rates at t^n.
-  double vmax = 0, amax = 0;
+  // Time step from the rates at t^n (the largest |v| and |a| from the pass, where it gave them).
+  double vmax = maxima.v, amax = maxima.a;
   const std::size_t nf = fluid_idx_.size();
+  if (!maxima.set) {
 #pragma omp parallel num_threads(threads_) reduction(max : vmax, amax)
-  for_each_fluid_slot([&](std::size_t f) {
-    const std::size_t i = fluid_idx_[f];
-    vmax = std::max(vmax, norm(P_.v[i]));
-    amax = std::max(amax, norm(accel(i)));
-  });
+    for_each_fluid_slot([&](std::size_t f) {
+      const std::size_t i = fluid_idx_[f];
+      vmax = std::max(vmax, norm(P_.v[i]));
+      amax = std::max(amax, norm(accel(i)));
+    });
+  }
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
   // The largest viscosity at t^n (mu_eq is at most the cap); the implicit treatment has no viscous bound.
@@ -339,14 +361,18 @@ bool Simulation::step() {
       rho0_[i] = P_.rho[i];
       P_.rho[i] = rho0_[i] + hdt * drho_[i];
     });
+    Moved m;  // (the list's check after the half step, in this loop: moved_known() holds after the build above)
     for_each_fluid_slot([&](std::size_t f) {
       const std::size_t i = fluid_idx_[f];
       x0_[f] = P_.x[i]; v0_[f] = P_.v[i];
       P_.x[i] = search_.wrap(x0_[f] + hdt * v0_[f]);
       P_.v[i] = v0_[f] + hdt * accel(i);
+      m.add(moved_since_build(f));
     });
+    keep_moved(m);
   }
-  update_neighbors(false);
+  const Moved moved_at_half = merged_moved();
+  update_neighbors(false, false, &moved_at_half);
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
   // (active_ may have grown with the half-step's list: for_each_active() takes it as it is now)
@@ -422,21 +448,28 @@ bool Simulation::viscous_step(double dt) {
   // Picard passes' strain rate; otherwise rho_eff_ keeps the half-step evaluation's, which nothing reads
   // before the next evaluation rewrites it.
   const bool rho_needed = outer > 1 || !weights;
+  // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
+  const InitialGuess guess = cfg_.material.solver_initial_guess;
+  const bool keep_prev = guess == InitialGuess::Extrapolated && outer == 1 && dv_last_.size() == nf &&
+                         dv_numbering_ == numbering_;
+  // With one pass per step and the two last steps' changes at hand, the guess is their linear
+  // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
+  // is second order in dt rather than first. (One pass: made here, in the copy's loop.)
+  const bool extrapolate = keep_prev && dv_prev_ok_ && dv_prev_.size() == nf;
+  if (extrapolate) dv_guess_.resize(nf);
 #pragma omp parallel num_threads(threads_)
   {
   if (rho_needed)
     for_each_active([&](std::size_t i) { rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0); });
-#pragma omp for schedule(static) nowait
-  for (std::size_t f = 0; f < nf; ++f) v_explicit_[f] = P_.v[fluid_idx_[f]];
+  for_each_fluid_slot([&](std::size_t f) {
+    v_explicit_[f] = P_.v[fluid_idx_[f]];
+    if (extrapolate) dv_guess_[f] = 2.0 * dv_last_[f] - dv_prev_[f];
+  });
   }
   ViscousSolveStats st;
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;
   int passes = 0;
-  // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
-  const InitialGuess guess = cfg_.material.solver_initial_guess;
-  const bool keep_prev = guess == InitialGuess::Extrapolated && outer == 1 && dv_last_.size() == nf &&
-                         dv_numbering_ == numbering_;
   for (int pass = 0; pass < outer; ++pass) {
     if (pass > 0) {
       // Picard: mu_eq from the shear rate of the velocities just solved for, then solve again from the
@@ -456,16 +489,6 @@ bool Simulation::viscous_step(double dt) {
     // Initial guess: the change the last solve made (this step's previous Picard pass, or the last step's),
     // while the numbering it is stored in is still the particles'.
     const bool have_guess = guess != InitialGuess::Explicit && dv_last_.size() == nf && dv_numbering_ == numbering_;
-    // With one pass per step and the two last steps' changes at hand, the guess is their linear
-    // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
-    // is second order in dt rather than first.
-    const bool extrapolate = have_guess && guess == InitialGuess::Extrapolated && outer == 1 && dv_prev_ok_ &&
-                             dv_prev_.size() == nf;
-    if (extrapolate) {
-      dv_guess_.resize(nf);
-#pragma omp parallel for num_threads(threads_) schedule(static)
-      for (std::size_t f = 0; f < nf; ++f) dv_guess_[f] = 2.0 * dv_last_[f] - dv_prev_[f];
-    }
     st = viscous_solver_.solve(P_, nl_, search_, kernel_, mu_, rho_eff_, dt, cfg_.material.solver_tolerance,
                                cfg_.material.solver_max_iterations, threads_, fluid_idx_, P_.v, numbering_,
                                extrapolate ? &dv_guess_ : have_guess ? &dv_last_ : nullptr, weights);

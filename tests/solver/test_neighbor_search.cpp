@@ -216,6 +216,36 @@ TEST(NeighborSearch, PassivePairsSkipped) {
   EXPECT_EQ(one.split, nl.split);
 }
 
+// The passive points' lists are the transpose of the searched rows; two threads build it from the two ends
+// (each list filled from its start and from its end). Many chunks of rows, passive points in runs as the
+// walls are, on 1, 2 and 3 threads: the same list, each passive point's partners in point order.
+TEST(NeighborSearch, PassiveListsInPointOrderOnAnyThreadCount) {
+  const Box box{{0, 0, 0}, {1, 1, 1}};
+  const auto p = random_points(6000, box, 3, 21);
+  std::vector<std::uint8_t> passive(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) passive[i] = (i / 700) % 2;
+  NeighborhoodSearch ns(0.07, box, {false, false, false}, 3);
+  ns.update(p);
+  NeighborList two;
+  ns.find_neighbors(p, two, 2, nullptr, &passive);
+  expect_brute_force_without_passive_pairs(p, 0.07, ns, passive, two);
+  std::size_t passive_entries = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!passive[i]) continue;
+    passive_entries += two.count(i);
+    for (std::uint32_t k = two.offset[i] + 1; k < two.offset[i + 1]; ++k)
+      ASSERT_LT(two.index[k - 1], two.index[k]) << "passive point " << i;
+  }
+  EXPECT_GT(passive_entries, 10000u);
+  for (int threads : {1, 3}) {
+    NeighborList other;
+    ns.find_neighbors(p, other, threads, nullptr, &passive);
+    EXPECT_EQ(other.offset, two.offset) << threads << " threads";
+    EXPECT_EQ(other.index, two.index) << threads << " threads";
+    EXPECT_EQ(other.split, two.split) << threads << " threads";
+  }
+}
+
 // find_neighbors() keeps the first pass's hits for its second (within a budget of entries) and searches
 // again only the rows beyond it: every budget must give the same list, split included, as searching twice.
 TEST(NeighborSearch, KeptHitsGiveTheListOfASecondSearch) {

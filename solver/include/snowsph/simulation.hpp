@@ -3,8 +3,10 @@
 #pragma once
 #include <omp.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -120,11 +122,14 @@ class Simulation {
 
  private:
   // Rates drho_, acc_ at the current state; viscosity_needed = false skips mu_eq and the stress.
-  void evaluate(bool viscosity_needed = true);
+  // With `maxima`, also the fluid's largest |v| and |a| (m/s, m/s^2: the time step's input) where the pass
+  // can give them without a loop of its own (the one-pass loop, below); else it is left alone.
+  struct RateMaxima { double v = 0, a = 0; bool set = false; };
+  void evaluate(bool viscosity_needed = true, RateMaxima* maxima = nullptr);
   // The same rates in one vectorised walk of the list, when the force does not need the stress first
   // (inviscid, or the implicit treatment): rates_fused.cpp.
   template <bool Periodic>
-  void evaluate_fused(bool viscous);
+  void evaluate_fused(bool viscous, RateMaxima* maxima);
   void reorder_by_cell();     // renumbers particles: the fluid first, then the walls, each along the cell order
   // Inside a parallel region: f(i) for every particle taking part, each thread taking its block of the fluid
   // and its block of the walls (active_ lists the fluid, whose rows are the long ones, first), sized by
@@ -148,7 +153,37 @@ class Simulation {
   // Rebuilds the neighbour list once some pair may have closed in by more than the skin since the last
   // build (the rule is in simulation.cpp), or on `force`; renumbers particles first when `allow_reorder`
   // and enough steps have passed.
-  void update_neighbors(bool allow_reorder, bool force = false);
+  // How far the fluid has moved since the last build, the rule's input: the largest |d|^2 (m^2) and the box
+  // of the displacements d (m). step() gathers it in the loops that move the fluid or read its positions
+  // anyway, each thread over its fluid slots (one record per thread, merged after the loop), and hands it
+  // to update_neighbors(), which otherwise makes a pass of its own: on the Kato preview that pass, a parallel
+  // region of its own on a loop of a few microseconds, came twice a step (docs/performance-log.md, session 24).
+  struct alignas(64) Moved {
+    double d2 = 0;
+    Vec3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
+    static constexpr double kInf = std::numeric_limits<double>::infinity();
+    void add(const Vec3& d) {
+      d2 = std::max(d2, dot(d, d));
+      lo = {std::min(lo.x, d.x), std::min(lo.y, d.y), std::min(lo.z, d.z)};
+      hi = {std::max(hi.x, d.x), std::max(hi.y, d.y), std::max(hi.z, d.z)};
+    }
+  };
+  bool moved_known() const { return x_built_.size() == fluid_idx_.size(); }  // (else a build is due anyway)
+  // Fluid slot f's displacement since the build, m (moved_known() only).
+  Vec3 moved_since_build(std::size_t f) const {
+    const auto& b = x_built_[f];
+    const Vec3 o = cfg_.domain.min;
+    return search_.displacement(P_.x[fluid_idx_[f]], Vec3{o.x + b[0], o.y + b[1], o.z + b[2]});
+  }
+  // Inside a parallel region, at its end: this thread's record; after it, merged_moved() adds them up.
+  void keep_moved(const Moved& m) {
+    moved_t_[static_cast<std::size_t>(omp_get_thread_num())] = m;
+    if (omp_get_thread_num() == 0) moved_team_ = omp_get_num_threads();
+  }
+  Moved merged_moved() const;
+  std::vector<Moved> moved_t_;
+  int moved_team_ = 1;
+  void update_neighbors(bool allow_reorder, bool force = false, const Moved* moved = nullptr);
   bool check(std::int64_t step, double t);
   void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
   bool viscous_step(double dt);
