@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -275,7 +276,20 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   else out.split.clear();
   constexpr std::size_t kChunk = 256;  // rows per scheduled chunk, and per kept block
   constexpr std::uint64_t kNotKept = ~std::uint64_t{0};
-  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  // The rows walked: every searched point lies below row_end. In a simulation the walls (passive, not
+  // searched) are numbered after the fluid, 93 % of the points on the Kato preview: the chunk loops below
+  // took most of their claims (dynamic schedule, one shared counter: a cache line passed between the cores
+  // each time) on chunks with nothing to search. (Words of eight flags first; any non-zero flag is passive.)
+  std::size_t row_end = n;
+  if (passive && !wanted) {
+    const std::uint8_t* pf = passive->data();
+    for (std::uint64_t w; row_end >= 8; row_end -= 8) {
+      std::memcpy(&w, pf + row_end - 8, 8);
+      if (w != 0x0101010101010101ull) break;
+    }
+    while (row_end > 0 && pf[row_end - 1]) --row_end;
+  }
+  const std::size_t chunks = (row_end + kChunk - 1) / kChunk;
   chunk_kept_.assign(chunks, kNotKept);  // where each chunk's hits begin in keep_
   if (keep_size_ != keep_limit_) {
     // Left uninitialised (new[] without a value): only the pages written become resident. One buffer shared
@@ -304,7 +318,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     chunk_hits.clear();
     // (once the budget is spent, the later chunks are not collected only to be dropped)
     const bool keeping = keep_size_ > 0 && keep_used.load(std::memory_order_relaxed) < keep_size_;
-    for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+    for (std::size_t i = ch * kChunk; i < std::min(row_end, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       const std::size_t m = row_hits(i, buf.data());
       if (passive) out.split[i] = partition(buf.data(), m, my_fill);
@@ -352,7 +366,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   for (std::size_t ch = 0; ch < chunks; ++ch) {
     const std::uint64_t at = chunk_kept_[ch];
     const std::uint32_t* src = at == kNotKept ? nullptr : keep_.get() + at;
-    for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+    for (std::size_t i = ch * kChunk; i < std::min(row_end, (ch + 1) * kChunk); ++i) {
       if (!searched(i)) continue;
       // The row's hits as the first pass left them (active partners first): its copy, or searched again.
       const std::uint32_t m = out.offset[i + 1] - out.offset[i];
@@ -392,7 +406,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     while (t < 2 && transposed.fetch_add(1, std::memory_order_relaxed) < chunks) {
       const std::size_t ch = t == 0 ? mine : chunks - 1 - mine;
       ++mine;
-      const std::size_t r0 = ch * kChunk, r1 = std::min(n, (ch + 1) * kChunk);
+      const std::size_t r0 = ch * kChunk, r1 = std::min(row_end, (ch + 1) * kChunk);
       if (t == 0) {
         for (std::size_t i = r0; i < r1; ++i)
           if (!pas[i])

@@ -376,7 +376,10 @@ bool Simulation::step() {
   evaluate();
   // Corrector (eq 38) and the full step x^{n+1} = 2 x^{n+1/2} - x^n (eq 39), likewise v and rho.
   // (active_ may have grown with the half-step's list: for_each_active() takes it as it is now)
-#pragma omp parallel num_threads(threads_)
+  // (With the implicit solve the state is checked after it, in its last loop.)
+  const bool solve = implicit && cfg_.material.viscous();
+  std::size_t bad = n;
+#pragma omp parallel num_threads(threads_) reduction(min : bad)
   {
     for_each_active([&](std::size_t i) {
       const double rho_half = rho0_[i] + hdt * drho_[i];
@@ -390,16 +393,17 @@ bool Simulation::step() {
       P_.v[i] = 2.0 * v_half - v0_[f];
       P_.x[i] = search_.wrap(2.0 * x_half - x0_[f]);
     });
+    if (!solve) bad = first_bad();
   }
 
-  if (implicit && cfg_.material.viscous() && !viscous_step(dt)) {
+  if (solve && !viscous_step(dt, bad)) {
     restore_step_start();
     update_neighbors(false, true);
     return false;
   }
 
   const double t_new = t_ + dt;
-  if (!check(steps_ + 1, t_new)) {
+  if (!check(steps_ + 1, t_new, bad)) {
     // Roll back so that only finite, in-bounds states are ever visible.
     restore_step_start();
     update_neighbors(false, true);  // the list must match the restored state
@@ -428,7 +432,7 @@ void Simulation::restore_step_start() {
 // Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
 // evaluation. The position takes half the velocity change, as for a constant deceleration over the step, so a
 // body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
-bool Simulation::viscous_step(double dt) {
+bool Simulation::viscous_step(double dt, std::size_t& bad) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
@@ -539,24 +543,28 @@ bool Simulation::viscous_step(double dt) {
   }
   const bool store_guess = guess != InitialGuess::Explicit;  // (the solve converged: checked above)
   if (keep_prev) dv_prev_.resize(nf);
-#pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t f = 0; f < fluid_idx_.size(); ++f) {
-    const std::size_t i = fluid_idx_[f];
-    const Vec3 dv = P_.v[i] - v_explicit_[f];
-    if (keep_prev) dv_prev_[f] = dv_last_[f];
-    if (store_guess) dv_last_[f] = dv;
-    P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
+  std::size_t first = P_.size();
+#pragma omp parallel num_threads(threads_) reduction(min : first)
+  {
+    for_each_fluid_slot([&](std::size_t f) {
+      const std::size_t i = fluid_idx_[f];
+      const Vec3 dv = P_.v[i] - v_explicit_[f];
+      if (keep_prev) dv_prev_[f] = dv_last_[f];
+      if (store_guess) dv_last_[f] = dv;
+      P_.x[i] = search_.wrap(P_.x[i] + (0.5 * dt) * dv);
+    });
+    first = first_bad();  // (the solve wrote the velocities of every fluid slot: after its region's barrier)
   }
+  bad = first;
   dv_prev_ok_ = keep_prev;
   return true;
 }
 
-bool Simulation::check(std::int64_t step, double t) {
+std::size_t Simulation::first_bad() const {
   const std::size_t n = P_.size();
   const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
   const Box& D = cfg_.domain;
   std::size_t bad = n;
-#pragma omp parallel num_threads(threads_) reduction(min : bad)
   for_each_active([&](std::size_t i) {
     if (!std::isfinite(P_.rho[i])) { bad = std::min(bad, i); return; }
     if (!P_.is_fluid(i)) return;
@@ -566,6 +574,12 @@ bool Simulation::check(std::int64_t step, double t) {
                         (cfg_.dim == 2 || (x.z >= D.min.z && x.z <= D.max.z));
     if (!isfinite(P_.v[i]) || !isfinite(x) || !(q >= lo && q <= hi) || !inside) bad = std::min(bad, i);
   });
+  return bad;
+}
+
+bool Simulation::check(std::int64_t step, double t, std::size_t bad) {
+  const std::size_t n = P_.size();
+  const double lo = cfg_.density_ratio_min, hi = cfg_.density_ratio_max;
   if (bad == n) return true;
   // Describe the first offending particle (lowest index: the same whatever the thread count).
   const std::size_t i = bad;

@@ -218,12 +218,13 @@ TEST(NeighborSearch, PassivePairsSkipped) {
 
 // The passive points' lists are the transpose of the searched rows; two threads build it from the two ends
 // (each list filled from its start and from its end). Many chunks of rows, passive points in runs as the
-// walls are, on 1, 2 and 3 threads: the same list, each passive point's partners in point order.
+// walls are (the last 1,100 all passive, as a simulation numbers its walls after the fluid: the rows walked
+// stop before them), on 1, 2 and 3 threads: the same list, each passive point's partners in point order.
 TEST(NeighborSearch, PassiveListsInPointOrderOnAnyThreadCount) {
   const Box box{{0, 0, 0}, {1, 1, 1}};
   const auto p = random_points(6000, box, 3, 21);
   std::vector<std::uint8_t> passive(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) passive[i] = (i / 700) % 2;
+  for (std::size_t i = 0; i < p.size(); ++i) passive[i] = (i / 700) % 2 || i >= 4900;
   NeighborhoodSearch ns(0.07, box, {false, false, false}, 3);
   ns.update(p);
   NeighborList two;

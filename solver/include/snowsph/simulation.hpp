@@ -184,9 +184,15 @@ class Simulation {
   std::vector<Moved> moved_t_;
   int moved_team_ = 1;
   void update_neighbors(bool allow_reorder, bool force = false, const Moved* moved = nullptr);
-  bool check(std::int64_t step, double t);
+  // The state check, made in the step's last loop (the corrector's, or the implicit solve's position update),
+  // each thread over the particles it has just advanced, so it needs no parallel region of its own:
+  // first_bad() gives, inside a region, the lowest index among this thread's particles (for_each_active())
+  // whose state is unusable (non-finite, density ratio out of bounds, outside the domain), else P_.size();
+  // check() takes the least over the threads and describes that particle in diag_ (false), or returns true.
+  std::size_t first_bad() const;
+  bool check(std::int64_t step, double t, std::size_t bad);
   void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
-  bool viscous_step(double dt);
+  bool viscous_step(double dt, std::size_t& bad);  // bad: first_bad() after the solve's position update
   Sym3 strain_rate(std::size_t i, const std::vector<Vec3>& vel) const;
   void wall_ghost_velocities(std::vector<Vec3>& out) const;  // implicit viscosity after the explicit step; false: did not converge
 
