@@ -315,7 +315,7 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
   // no region of its own (for_each_fluid_slot() gives each thread the same fluid as for_each_active()).
   const bool want_maxima = maxima && fluid_idx_.size() == n_fluid_;
   bool whole_team = true;
-  double v_max = 0, a_max = 0;
+  double v_max = 0, a_max = 0;  // (squares until the end)
 #pragma omp parallel num_threads(threads_) reduction(max : mu_max, v_max, a_max)
   {
     const double t0 = omp_get_wtime();
@@ -323,14 +323,16 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
     const int t = omp_get_thread_num();
     if (omp_get_num_threads() == threads_) busy_[static_cast<std::size_t>(t)] = omp_get_wtime() - t0;
     else if (t == 0) whole_team = false;  // (a smaller team: equal blocks, no timing)
+    // (squared: one square root at the end, not two per particle; sqrt is monotonic, so the same bits)
     if (want_maxima)
       for_each_fluid_slot([&](std::size_t f) {
         const std::size_t i = fluid_idx_[f];
-        v_max = std::max(v_max, norm(P_.v[i]));
-        a_max = std::max(a_max, norm(accel(i)));
+        const Vec3 a = accel(i);
+        v_max = std::max(v_max, dot(P_.v[i], P_.v[i]));
+        a_max = std::max(a_max, dot(a, a));
       });
   }
-  if (want_maxima) *maxima = RateMaxima{v_max, a_max, true};
+  if (want_maxima) *maxima = RateMaxima{std::sqrt(v_max), std::sqrt(a_max), true};
   if (whole_team) split_.rebalance(busy_.data());
   if (bingham && viscous) mu_evals_ += static_cast<std::int64_t>(n_fluid_);
   if (viscous) pair_w_build_ = list_builds_;

@@ -329,9 +329,12 @@ bool Simulation::step() {
 #pragma omp parallel num_threads(threads_) reduction(max : vmax, amax)
     for_each_fluid_slot([&](std::size_t f) {
       const std::size_t i = fluid_idx_[f];
-      vmax = std::max(vmax, norm(P_.v[i]));
-      amax = std::max(amax, norm(accel(i)));
+      const Vec3 a = accel(i);
+      vmax = std::max(vmax, dot(P_.v[i], P_.v[i]));  // (squares: sqrt is monotonic, one at the end)
+      amax = std::max(amax, dot(a, a));
     });
+    vmax = std::sqrt(vmax);
+    amax = std::sqrt(amax);
   }
   const double h = kernel_.h();
   const double inf = std::numeric_limits<double>::infinity();
