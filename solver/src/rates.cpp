@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "snowsph/physics.hpp"
@@ -97,8 +98,7 @@ void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
   if (fused) { records_.resize(n); records_build_ = list_builds_; }
   const bool velocity_low_parts = fused && cfg_.material.viscous();
   // Each thread takes the fluid (and walls) whose state it advanced in the predictor or corrector.
-#pragma omp parallel num_threads(threads_)
-  for_each_active([&](std::size_t i) {
+  const auto eos_row = [&](std::size_t i) {
     // Dynamic boundaries take pressure from their own density, floored at rho0 so that a wall only pushes.
     const double r = P_.is_fluid(i) ? rho[i] : std::max(rho[i], rho0);
     const double p = physics::tait_pressure(r, rho0, B_, gamma), p_rho2 = p / (r * r);
@@ -130,13 +130,28 @@ void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
         f[13] = static_cast<float>(v[i].z - double{hz});
       }
     }
-  });
-  if (!viscous || implicit) {
+  };
+  // The one-pass loop over a stored list runs the equation of state in its own parallel region, before a
+  // barrier: one fork and join less per evaluation (about 3 us each on the Kato preview's 1.2-ms step on two
+  // vCPUs, docs/performance-log.md, session 24). The cell scan refreshes its copy of the positions between
+  // the two, in a region of its own.
+  const bool eos_in_pass = fused && cfg_.neighbors != NeighborStorage::CellScan;
+  if (!eos_in_pass) {
+#pragma omp parallel num_threads(threads_)
+    for_each_active(eos_row);
+  }
+  if (fused) {
     // The force does not wait for the stress: one vectorised walk of the list (rates_fused.cpp).
-    phase_.density += lap(t_phase);
-    if (cfg_.neighbors == NeighborStorage::CellScan) scan_.refresh(x, threads_);
-    if (periodic) evaluate_fused<true>(viscous, maxima);
-    else evaluate_fused<false>(viscous, maxima);
+    if (!eos_in_pass) {
+      phase_.density += lap(t_phase);
+      scan_.refresh(x, threads_);
+    }
+    const std::function<void()> eos = [&] { for_each_active(eos_row); };  // (one call per thread)
+    Clock::time_point eos_done = t_phase;
+    if (periodic) evaluate_fused<true>(viscous, maxima, eos_in_pass ? &eos : nullptr, &eos_done);
+    else evaluate_fused<false>(viscous, maxima, eos_in_pass ? &eos : nullptr, &eos_done);
+    phase_.density += std::chrono::duration<double>(eos_done - t_phase).count();
+    t_phase = eos_done;
     phase_.forces += lap(t_phase);
     return;
   }

@@ -166,7 +166,8 @@ template <bool Periodic, bool Same, bool Diffuse>
 }  // namespace
 
 template <bool Periodic>
-void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
+void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::function<void()>* before,
+                                std::chrono::steady_clock::time_point* before_done) {
   const std::uint8_t* wall = passive_.data();  // 1 for boundary particles
   const detail::Record* rec = records_.data();  // evaluate() wrote them for this state
   const bool scan = cfg_.neighbors == NeighborStorage::CellScan;  // no list: each particle's partners found now
@@ -318,6 +319,11 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
   double v_max = 0, a_max = 0;  // (squares until the end)
 #pragma omp parallel num_threads(threads_) reduction(max : mu_max, v_max, a_max)
   {
+    if (before) {  // (every row reads its partners' records: all written first)
+      (*before)();
+#pragma omp barrier
+      if (omp_get_thread_num() == 0) *before_done = std::chrono::steady_clock::now();
+    }
     const double t0 = omp_get_wtime();
     for_each_active([&](std::size_t i) __attribute__((always_inline)) { mu_max = std::max(mu_max, row(i)); });
     const int t = omp_get_thread_num();
@@ -339,7 +345,9 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima) {
   mu_max_ = mu_max;
 }
 
-template void Simulation::evaluate_fused<true>(bool, RateMaxima*);
-template void Simulation::evaluate_fused<false>(bool, RateMaxima*);
+template void Simulation::evaluate_fused<true>(bool, RateMaxima*, const std::function<void()>*,
+                                              std::chrono::steady_clock::time_point*);
+template void Simulation::evaluate_fused<false>(bool, RateMaxima*, const std::function<void()>*,
+                                               std::chrono::steady_clock::time_point*);
 
 }  // namespace snowsph

@@ -381,6 +381,7 @@ bool Simulation::step() {
   // (active_ may have grown with the half-step's list: for_each_active() takes it as it is now)
   // (With the implicit solve the state is checked after it, in its last loop.)
   const bool solve = implicit && cfg_.material.viscous();
+  const SolveInputs in = solve ? solve_inputs() : SolveInputs{};
   std::size_t bad = n;
 #pragma omp parallel num_threads(threads_) reduction(min : bad)
   {
@@ -395,11 +396,14 @@ bool Simulation::step() {
       const Vec3 x_half = x0_[f] + hdt * v_half;
       P_.v[i] = 2.0 * v_half - v0_[f];
       P_.x[i] = search_.wrap(2.0 * x_half - x0_[f]);
+      if (!solve) return;
+      v_explicit_[f] = P_.v[i];
+      if (in.extrapolate) dv_guess_[f] = 2.0 * dv_last_[f] - dv_prev_[f];
     });
     if (!solve) bad = first_bad();
   }
 
-  if (solve && !viscous_step(dt, bad)) {
+  if (solve && !viscous_step(dt, in, bad)) {
     restore_step_start();
     update_neighbors(false, true);
     return false;
@@ -435,7 +439,24 @@ void Simulation::restore_step_start() {
 // Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
 // evaluation. The position takes half the velocity change, as for a constant deceleration over the step, so a
 // body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
-bool Simulation::viscous_step(double dt, std::size_t& bad) {
+Simulation::SolveInputs Simulation::solve_inputs() {
+  const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
+  const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
+  const std::size_t nf = fluid_idx_.size();
+  SolveInputs in;
+  // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
+  const InitialGuess guess = cfg_.material.solver_initial_guess;
+  in.keep_prev = guess == InitialGuess::Extrapolated && outer == 1 && dv_last_.size() == nf && dv_numbering_ == numbering_;
+  // With one pass per step and the two last steps' changes at hand, the guess is their linear
+  // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
+  // is second order in dt rather than first.
+  in.extrapolate = in.keep_prev && dv_prev_ok_ && dv_prev_.size() == nf;
+  v_explicit_.resize(nf);  // per fluid slot
+  if (in.extrapolate) dv_guess_.resize(nf);
+  return in;
+}
+
+bool Simulation::viscous_step(double dt, const SolveInputs& in, std::size_t& bad) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
@@ -447,32 +468,19 @@ bool Simulation::viscous_step(double dt, std::size_t& bad) {
   if (outer > 1 || !fresh()) update_neighbors(false);
   PhaseClock timer{phase_.viscous};
   const std::vector<float>* weights = fresh() ? &pair_w_ : nullptr;
-  // The fluid's velocities only (walls do not move; on the flume most particles are walls).
+  // The fluid's velocities only (walls do not move; on the flume most particles are walls): v_explicit_,
+  // and the guess, came from the corrector (solve_inputs()).
   const std::size_t nf = fluid_idx_.size();
-  v_explicit_.resize(nf);  // per fluid slot
   if (outer > 1) v_picard_.resize(nf);
   // The density at x^{n+1} is read only where the weights are computed here (after a rebuild) and by the
   // Picard passes' strain rate; otherwise rho_eff_ keeps the half-step evaluation's, which nothing reads
-  // before the next evaluation rewrites it.
-  const bool rho_needed = outer > 1 || !weights;
-  // With the extrapolated guess, dv_last_ (the last step's change, if valid) becomes dv_prev_ at the end.
-  const InitialGuess guess = cfg_.material.solver_initial_guess;
-  const bool keep_prev = guess == InitialGuess::Extrapolated && outer == 1 && dv_last_.size() == nf &&
-                         dv_numbering_ == numbering_;
-  // With one pass per step and the two last steps' changes at hand, the guess is their linear
-  // extrapolation 2 dv^n - dv^(n-1): the impulse changes smoothly from step to step, so the guess's error
-  // is second order in dt rather than first. (One pass: made here, in the copy's loop.)
-  const bool extrapolate = keep_prev && dv_prev_ok_ && dv_prev_.size() == nf;
-  if (extrapolate) dv_guess_.resize(nf);
+  // before the next evaluation rewrites it. (After a rebuild active_ may have grown: taken as it is now.)
+  if (outer > 1 || !weights) {
 #pragma omp parallel num_threads(threads_)
-  {
-  if (rho_needed)
     for_each_active([&](std::size_t i) { rho_eff_[i] = P_.is_fluid(i) ? P_.rho[i] : std::max(P_.rho[i], cfg_.rho0); });
-  for_each_fluid_slot([&](std::size_t f) {
-    v_explicit_[f] = P_.v[fluid_idx_[f]];
-    if (extrapolate) dv_guess_[f] = 2.0 * dv_last_[f] - dv_prev_[f];
-  });
   }
+  const InitialGuess guess = cfg_.material.solver_initial_guess;
+  const bool keep_prev = in.keep_prev, extrapolate = in.extrapolate;
   ViscousSolveStats st;
   auto& s = solve_stats_;
   const double picard_tol = cfg_.material.solver_picard_tolerance;

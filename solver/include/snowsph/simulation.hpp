@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -127,9 +129,12 @@ class Simulation {
   struct RateMaxima { double v = 0, a = 0; bool set = false; };
   void evaluate(bool viscosity_needed = true, RateMaxima* maxima = nullptr);
   // The same rates in one vectorised walk of the list, when the force does not need the stress first
-  // (inviscid, or the implicit treatment): rates_fused.cpp.
+  // (inviscid, or the implicit treatment): rates_fused.cpp. `before` (when given) runs on every thread of
+  // its parallel region first, then a barrier (the equation of state: evaluate()), and before_done gets the
+  // time it ended.
   template <bool Periodic>
-  void evaluate_fused(bool viscous, RateMaxima* maxima);
+  void evaluate_fused(bool viscous, RateMaxima* maxima, const std::function<void()>* before,
+                      std::chrono::steady_clock::time_point* before_done);
   void reorder_by_cell();     // renumbers particles: the fluid first, then the walls, each along the cell order
   // Inside a parallel region: f(i) for every particle taking part, each thread taking its block of the fluid
   // and its block of the walls (active_ lists the fluid, whose rows are the long ones, first), sized by
@@ -192,7 +197,14 @@ class Simulation {
   std::size_t first_bad() const;
   bool check(std::int64_t step, double t, std::size_t bad);
   void restore_step_start();  // rolls the particles taking part back to x0_, v0_, rho0_
-  bool viscous_step(double dt, std::size_t& bad);  // bad: first_bad() after the solve's position update
+  // The implicit solve's inputs are made in the corrector's loop, each thread over the fluid it has just
+  // advanced: the velocities before the solve (v_explicit_) and, with the extrapolated guess, the guess
+  // (dv_guess_), so the solve needs no parallel region of its own to copy them. solve_inputs() sizes them
+  // and says which guess applies (from the state after the corrector: no renumbering comes in between).
+  struct SolveInputs { bool keep_prev = false, extrapolate = false; };
+  SolveInputs solve_inputs();
+  // bad: first_bad() after the solve's position update.
+  bool viscous_step(double dt, const SolveInputs& in, std::size_t& bad);
   Sym3 strain_rate(std::size_t i, const std::vector<Vec3>& vel) const;
   void wall_ghost_velocities(std::vector<Vec3>& out) const;  // implicit viscosity after the explicit step; false: did not converge
 
