@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <stdexcept>
 #include <string>
 
@@ -301,7 +302,8 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   std::atomic<std::size_t> keep_used{0};
   // The offsets' blocked scan: each thread's block total, then their prefix (uint64: checked against 32 bits).
   std::vector<std::uint64_t> block_end(static_cast<std::size_t>(nt) + 1, 0);
-  bool overflow = false;
+  bool overflow = false;       // (or the list's allocation failed: `failed`)
+  std::exception_ptr failed;
   std::atomic<std::size_t> transposed{0};  // chunks of rows claimed by the two ends of the walls' transposition
   // One parallel region for the whole build (the first pass, the offsets, the second pass, the walls' lists):
   // on the Kato preview a build of 3,690 fluid rows costs about a millisecond, and each region opened on two
@@ -351,7 +353,12 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
   {
     for (int u = 1; u <= team; ++u) block_end[static_cast<std::size_t>(u)] += block_end[static_cast<std::size_t>(u) - 1];
     if (block_end[static_cast<std::size_t>(team)] > 0xFFFFFFF0u) overflow = true;
-    else out.index.resize(block_end[static_cast<std::size_t>(team)]);
+    else try {  // (an exception must not leave the region: it is thrown after it)
+      out.index.resize(block_end[static_cast<std::size_t>(team)]);
+    } catch (...) {
+      failed = std::current_exception();
+      overflow = true;
+    }
   }
   if (!overflow) {
     std::uint64_t at = block_end[static_cast<std::size_t>(t)];
@@ -419,6 +426,7 @@ void NeighborhoodSearch::find_neighbors(const std::vector<Vec3>& points, Neighbo
     }
   }
   }
+  if (failed) std::rethrow_exception(failed);
   if (overflow) throw std::overflow_error("neighbour list exceeds 32-bit indexing");
 }
 

@@ -303,7 +303,8 @@ bool Simulation::step() {
   // it off the flume (on_flume()). Before session 22 each step that found fluid lost forced a build at once:
   // on the Kato A paper flume that was about 2,400 of the 4,300 builds up to 1.55 s. Over 0.35-0.6 s the step
   // is now 25-30 % faster, with half the builds (docs/performance-log.md, session 22).
-  // One loop for the loss rule and the list's check (each in a parallel region of its own until session 24).
+  // One loop for the loss rule and the list's check (until session 24 the first was serial and the second a
+  // parallel region of its own).
   bool lost = false;
   const bool loss = cfg_.loss.enabled, known = moved_known();
 #pragma omp parallel num_threads(threads_) reduction(|| : lost)
@@ -436,9 +437,6 @@ void Simulation::restore_step_start() {
   }
 }
 
-// Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
-// evaluation. The position takes half the velocity change, as for a constant deceleration over the step, so a
-// body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
 Simulation::SolveInputs Simulation::solve_inputs() {
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
   const int outer = bingham ? cfg_.material.solver_picard_iterations : 1;
@@ -456,6 +454,9 @@ Simulation::SolveInputs Simulation::solve_inputs() {
   return in;
 }
 
+// Backward-Euler viscosity after the explicit step, with mu_eq from the step's second (half-step)
+// evaluation. The position takes half the velocity change, as for a constant deceleration over the step, so a
+// body held at rest by its yield stress does not drift by g dt^2 / 2 each step.
 bool Simulation::viscous_step(double dt, const SolveInputs& in, std::size_t& bad) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool bingham = cfg_.material.model == MaterialModel::BinghamMohrCoulomb;
