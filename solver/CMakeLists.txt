@@ -7,6 +7,7 @@ add_library(snowsph_core STATIC
   src/cell_scan.cpp
   src/geometry.cpp
   src/simulation.cpp
+  src/viscous_step.cpp
   src/rates.cpp
   src/rates_fused.cpp
   src/vtk_writer.cpp

@@ -329,14 +329,7 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::fun
     const int t = omp_get_thread_num();
     if (omp_get_num_threads() == threads_) busy_[static_cast<std::size_t>(t)] = omp_get_wtime() - t0;
     else if (t == 0) whole_team = false;  // (a smaller team: equal blocks, no timing)
-    // (squared: one square root at the end, not two per particle; sqrt is monotonic, so the same bits)
-    if (want_maxima)
-      for_each_fluid_slot([&](std::size_t f) {
-        const std::size_t i = fluid_idx_[f];
-        const Vec3 a = accel(i);
-        v_max = std::max(v_max, dot(P_.v[i], P_.v[i]));
-        a_max = std::max(a_max, dot(a, a));
-      });
+    if (want_maxima) for_each_fluid_slot([&](std::size_t f) { add_rate_maxima(f, v_max, a_max); });
   }
   if (want_maxima) *maxima = RateMaxima{std::sqrt(v_max), std::sqrt(a_max), true};
   if (whole_team) split_.rebalance(busy_.data());

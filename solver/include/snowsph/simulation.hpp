@@ -127,6 +127,14 @@ class Simulation {
   // With `maxima`, also the fluid's largest |v| and |a| (m/s, m/s^2: the time step's input) where the pass
   // can give them without a loop of its own (the one-pass loop, below); else it is left alone.
   struct RateMaxima { double v = 0, a = 0; bool set = false; };
+  // Fluid slot f into the running maxima of |v|^2 and |a|^2 (squares: one square root at the end, not two
+  // per particle; sqrt is monotonic, so the same bits).
+  void add_rate_maxima(std::size_t f, double& v2, double& a2) const {
+    const std::size_t i = fluid_idx_[f];
+    const Vec3 a = accel(i);
+    v2 = std::max(v2, dot(P_.v[i], P_.v[i]));
+    a2 = std::max(a2, dot(a, a));
+  }
   void evaluate(bool viscosity_needed = true, RateMaxima* maxima = nullptr);
   // The same rates in one vectorised walk of the list, when the force does not need the stress first
   // (inviscid, or the implicit treatment): rates_fused.cpp. `before` (when given) runs on every thread of
@@ -167,10 +175,11 @@ class Simulation {
     double d2 = 0;
     Vec3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
     static constexpr double kInf = std::numeric_limits<double>::infinity();
-    void add(const Vec3& d) {
-      d2 = std::max(d2, dot(d, d));
-      lo = {std::min(lo.x, d.x), std::min(lo.y, d.y), std::min(lo.z, d.z)};
-      hi = {std::max(hi.x, d.x), std::max(hi.y, d.y), std::max(hi.z, d.z)};
+    void add(const Vec3& d) { merge(Moved{dot(d, d), d, d}); }
+    void merge(const Moved& o) {
+      d2 = std::max(d2, o.d2);
+      lo = {std::min(lo.x, o.lo.x), std::min(lo.y, o.lo.y), std::min(lo.z, o.lo.z)};
+      hi = {std::max(hi.x, o.hi.x), std::max(hi.y, o.hi.y), std::max(hi.z, o.hi.z)};
     }
   };
   bool moved_known() const { return x_built_.size() == fluid_idx_.size(); }  // (else a build is due anyway)
@@ -202,6 +211,9 @@ class Simulation {
   // (dv_guess_), so the solve needs no parallel region of its own to copy them. solve_inputs() sizes them
   // and says which guess applies (from the state after the corrector: no renumbering comes in between).
   struct SolveInputs { bool keep_prev = false, extrapolate = false; };
+  int picard_passes() const {  // the solve's passes per step (Picard iterations: Bingham only)
+    return cfg_.material.model == MaterialModel::BinghamMohrCoulomb ? cfg_.material.solver_picard_iterations : 1;
+  }
   SolveInputs solve_inputs();
   // bad: first_bad() after the solve's position update.
   bool viscous_step(double dt, const SolveInputs& in, std::size_t& bad);
