@@ -11,6 +11,7 @@ add_library(snowsph_service STATIC
   http_server.cpp
   study_spec.cpp
   study.cpp
+  study_outputs.cpp
   study_plot.cpp
 )
 target_include_directories(snowsph_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,4 +1,4 @@
-// `snowsph study STUDY.json --out DIR [--threads N] [--only CASE,...] [--fresh]` (docs/studies.md).
+// `snowsph study STUDY.json --out DIR [--threads N] [--jobs N] [--only CASE,...] [--fresh]` (docs/studies.md).
 #include <csignal>
 #include <iostream>
 #include <sstream>
@@ -19,6 +19,7 @@ int cmd_study(const std::vector<std::string>& args) {
   for (std::size_t k = 0; k < args.size(); ++k) {
     if (args[k] == "--out" && k + 1 < args.size()) out = args[++k];
     else if (args[k] == "--threads" && k + 1 < args.size()) opt.threads = int_option("--threads", args[++k], 1, 1024);
+    else if (args[k] == "--jobs" && k + 1 < args.size()) opt.jobs = int_option("--jobs", args[++k], 1, 64);
     else if (args[k] == "--only" && k + 1 < args.size()) {
       std::stringstream s(args[++k]);
       for (std::string n; std::getline(s, n, ',');)

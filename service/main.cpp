@@ -11,7 +11,7 @@ const char* kUsage =
     "usage: snowsph <command> [options]\n"
     "  run SCENE.json --out DIR [--threads N] [--no-frames]   run a scene, write summary/series/frames\n"
     "  check SCENE.json                                       validate a scene and describe it\n"
-    "  study STUDY.json --out DIR [--threads N] [--only CASE,...] [--fresh]\n"
+    "  study STUDY.json --out DIR [--threads N] [--jobs N] [--only CASE,...] [--fresh]\n"
     "                                                         resolution ladders and sweeps (docs/studies.md)\n"
     "  params [--markdown]                                    list every scene parameter\n"
     "  bench [--sizes N,...] [--sections floor,flow,dambreak,case,kato,efficiency] [--kato-steps N]\n"

@@ -14,6 +14,8 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <mutex>
+#include <atomic>
 #include <sstream>
 #include <thread>
 
@@ -23,55 +25,35 @@
 #include "snowsph/summary_json.hpp"
 #include "snowsph/verification.hpp"
 #include "study.hpp"
+#include "study_row.hpp"
 
 namespace snowsph::study {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
 
+const char* detail::error_name(ErrorKind k) {
+  switch (k) {
+    case ErrorKind::StillWaterPressure: return "pressure_rel_L2";
+    case ErrorKind::PoiseuilleNewtonian:
+    case ErrorKind::PoiseuilleBingham: return "velocity_rel_L2";
+    case ErrorKind::DambreakMartinMoyce: return "front_Z_RMS";
+    case ErrorKind::AvalancheSelfConvergence: return "runout_rel_diff_vs_finest";
+    case ErrorKind::None: return "";
+  }
+  return "";
+}
+
 namespace {
+
+using namespace detail;
 
 // ---- one run ------------------------------------------------------------------------------------------
 
-struct Row {
-  std::string case_name, variant;
-  int level = 0;
-  std::string ladder_key;
-  json ladder_value;
-  std::optional<double> dx;               // m, the scene's spacing
-  std::string outcome;                    // completed | rejected | unstable | limit_reached | cancelled | crashed | hang-killed
-  std::string message;                    // rejection text, diagnostic, cap, signal
-  std::optional<double> fluid, boundary, boundary_active_mean;
-  std::optional<double> steps, sim_time, end_time, run_wall;
-  double wall = 0, cpu = 0, peak_rss_mib = 0;  // the child process: wall (parent clock), user+sys CPU, max RSS
-  int exit_code = -1;
-  std::string dir;                        // relative to the study's out dir
-  bool reused = false;                    // resumed from an earlier invocation
-  // errors
-  std::string error_name;
-  std::optional<double> error;
-  std::string error_note;
-  std::optional<double> order;            // observed order vs the previous level
-  std::optional<double> runout, stop_time, front_rms_diff;
-};
 
-json opt_json(const std::optional<double>& v) { return v && std::isfinite(*v) ? json(*v) : json(nullptr); }
 std::optional<double> opt_num(const json& j, const json::json_pointer& p) {
   if (!j.contains(p) || !j[p].is_number()) return std::nullopt;
   return j[p].get<double>();
-}
-
-json row_json(const Row& r) {
-  return {{"case", r.case_name}, {"variant", r.variant}, {"level", r.level}, {"ladder_key", r.ladder_key},
-          {"ladder_value", r.ladder_value}, {"dx_m", opt_json(r.dx)}, {"outcome", r.outcome}, {"message", r.message},
-          {"particles", {{"fluid", opt_json(r.fluid)}, {"boundary", opt_json(r.boundary)},
-                         {"boundary_active_mean", opt_json(r.boundary_active_mean)}}},
-          {"steps", opt_json(r.steps)}, {"simulated_time_s", opt_json(r.sim_time)}, {"end_time_s", opt_json(r.end_time)},
-          {"wall_seconds", r.wall}, {"run_wall_seconds", opt_json(r.run_wall)}, {"cpu_seconds", r.cpu},
-          {"peak_rss_MiB", r.peak_rss_mib}, {"exit_code", r.exit_code}, {"dir", r.dir}, {"reused", r.reused},
-          {"error_name", r.error_name}, {"error", opt_json(r.error)}, {"error_note", r.error_note},
-          {"order_p", opt_json(r.order)}, {"runout_m", opt_json(r.runout)}, {"stop_time_s", opt_json(r.stop_time)},
-          {"front_rms_diff_m", opt_json(r.front_rms_diff)}};
 }
 
 // The measured part of a row, kept in the run's folder as run.json for resuming.
@@ -203,18 +185,6 @@ void apply_limits(json& doc, const Limits& l) {
 
 // ---- errors ---------------------------------------------------------------------------------------------
 
-const char* error_name(ErrorKind k) {
-  switch (k) {
-    case ErrorKind::StillWaterPressure: return "pressure_rel_L2";
-    case ErrorKind::PoiseuilleNewtonian:
-    case ErrorKind::PoiseuilleBingham: return "velocity_rel_L2";
-    case ErrorKind::DambreakMartinMoyce: return "front_Z_RMS";
-    case ErrorKind::AvalancheSelfConvergence: return "runout_rel_diff_vs_finest";
-    case ErrorKind::None: return "";
-  }
-  return "";
-}
-
 // Error of one completed run against an analytic or experimental reference.
 ErrorValue reference_error(const Case& c, const Scene& scene, const fs::path& dir) {
   if (c.error == ErrorKind::DambreakMartinMoyce)
@@ -303,35 +273,7 @@ json evaluate(const Case& c, std::vector<Row*>& rows, const std::vector<std::opt
   return conv;
 }
 
-// ---- outputs --------------------------------------------------------------------------------------------
-
-std::string fmt(const std::optional<double>& v, const char* f = "%.4g") {
-  if (!v || !std::isfinite(*v)) return "";
-  char b[48];
-  std::snprintf(b, sizeof b, f, *v);
-  return b;
-}
-std::string csv_quote(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string o = "\"";
-  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return o + "\"";
-}
-std::string md_cell(std::string s) {
-  for (std::size_t k = 0; (k = s.find('|', k)) != std::string::npos; k += 2) s.replace(k, 1, "\\|");
-  return s;
-}
-std::string value_text(const json& v) { return v.is_null() ? "" : v.is_string() ? v.get<std::string>() : v.dump(); }
-
-void write_text(const fs::path& file, const std::string& text) {
-  const fs::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream o(tmp);
-    o << text;
-    if (!o) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, file);
-}
+// ---- when ----------------------------------------------------------------------------------------------
 
 std::string loadavg() {
   std::ifstream f("/proc/loadavg");
@@ -349,119 +291,6 @@ std::string utc_now() {
   return b;
 }
 
-void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>& rows, const json& conv,
-                   const json& machine, const fs::path& out) {
-  // study.csv
-  std::ostringstream csv;
-  csv << "case,variant,level,ladder_key,ladder_value,dx_m,outcome,message,fluid_particles,boundary_particles,"
-         "boundary_active_mean,steps,simulated_time_s,end_time_s,wall_seconds,cpu_seconds,peak_rss_MiB,"
-         "error_name,error,error_note,order_p,runout_m,stop_time_s,front_rms_diff_m,dir\n";
-  for (const Row& r : rows)
-    csv << r.case_name << "," << r.variant << "," << r.level << "," << r.ladder_key << ","
-        << csv_quote(value_text(r.ladder_value)) << "," << fmt(r.dx, "%.6g") << "," << r.outcome << ","
-        << csv_quote(r.message) << "," << fmt(r.fluid, "%.0f") << "," << fmt(r.boundary, "%.0f") << ","
-        << fmt(r.boundary_active_mean, "%.1f") << "," << fmt(r.steps, "%.0f") << "," << fmt(r.sim_time, "%.6g") << ","
-        << fmt(r.end_time, "%.6g") << "," << fmt(r.wall, "%.3f") << "," << fmt(r.cpu, "%.3f") << ","
-        << fmt(r.peak_rss_mib, "%.1f") << "," << r.error_name << "," << fmt(r.error, "%.6g") << ","
-        << csv_quote(r.error_note) << "," << fmt(r.order, "%.3f") << "," << fmt(r.runout, "%.5g") << ","
-        << fmt(r.stop_time, "%.4g") << "," << fmt(r.front_rms_diff, "%.4g") << "," << r.dir << "\n";
-  write_text(out / "study.csv", csv.str());
-
-  // study.json
-  json jr = json::array();
-  for (const Row& r : rows) jr.push_back(row_json(r));
-  const json doc = {{"format", "snowsph-study"}, {"format_version", 1}, {"study", s.name},
-                    {"description", s.description}, {"file", s.file.string()}, {"command", opt.command_line},
-                    {"machine", machine}, {"runs", jr}, {"convergence", conv}};
-  write_json_file(out / "study.json", doc);
-
-  // study.md
-  std::ostringstream md;
-  md << "# Study `" << s.name << "`\n\n";
-  if (!s.description.empty()) md << s.description << "\n\n";
-  std::map<std::string, int> count;
-  double total_wall = 0, total_cpu = 0;
-  for (const Row& r : rows) { ++count[r.outcome]; total_wall += r.wall; total_cpu += r.cpu; }
-  md << "Command: `" << opt.command_line << "`  \n";
-  md << "Machine: " << machine.value("cores", 0) << " cores; load average (1, 5, 15 min) "
-     << machine.value("loadavg_start", "") << " at the start (" << machine.value("started_utc", "") << "), "
-     << machine.value("loadavg_end", "") << " at the end (" << machine.value("finished_utc", "") << ").  \n";
-  md << "Runs: " << rows.size();
-  for (const auto& [k, n] : count) md << ", " << k << " " << n;
-  md << "; " << fmt(total_wall, "%.0f") << " s wall, " << fmt(total_cpu, "%.0f") << " s CPU in all.\n\n";
-  md << "Wall = the child process's elapsed time (set-up included), CPU = its user + system time, RSS = its "
-        "peak resident memory. p = observed order between a level and the one before it; for a "
-        "self-convergence case, from three successive levels.\n";
-  for (const Case& c : s.cases) {
-    bool any = false;
-    for (const Row& r : rows) any |= r.case_name == c.name;
-    if (!any) continue;
-    const bool self = c.error == ErrorKind::AvalancheSelfConvergence;
-    md << "\n## " << c.name << "\n\n";
-    if (!c.description.empty()) md << c.description << "\n\n";
-    md << "Error: " << (c.error == ErrorKind::None ? "none (outcome only)" : std::string("`") + to_string(c.error) + "` (" + error_name(c.error) + ")");
-    if (self) md << " — **a self-convergence estimate: each level against the finest level of the same code, not against an exact or experimental reference**";
-    md << ".\n\n";
-    std::string head = "| variant | " + (c.has_ladder ? md_cell(c.ladder.key) : std::string("value")) +
-                       " | outcome | particles fluid + boundary" + (self ? " (active mean)" : "") +
-                       " | steps | simulated s | wall s | CPU s | peak RSS MiB |";
-    std::string sep = "|---|---|---|---|---|---|---|---|---|";
-    if (c.error != ErrorKind::None) { head += " error | p |"; sep += "---|---|"; }
-    if (self) { head += " run-out m | stop s | front RMS diff m |"; sep += "---|---|---|"; }
-    md << head << "\n" << sep << "\n";
-    std::vector<std::string> notes;
-    for (const Row& r : rows) {
-      if (r.case_name != c.name) continue;
-      std::string parts = fmt(r.fluid, "%.0f") + (r.fluid ? " + " : "") + fmt(r.boundary, "%.0f");
-      if (self && r.boundary_active_mean) parts += " (" + fmt(r.boundary_active_mean, "%.0f") + ")";
-      md << "| " << r.variant << " | " << md_cell(value_text(r.ladder_value)) << " | " << r.outcome << " | " << parts
-         << " | " << fmt(r.steps, "%.0f") << " | " << fmt(r.sim_time, "%.4g") << " | " << fmt(r.wall, "%.1f") << " | "
-         << fmt(r.cpu, "%.1f") << " | " << fmt(r.peak_rss_mib, "%.0f") << " | ";
-      if (c.error != ErrorKind::None) md << fmt(r.error) << " | " << fmt(r.order, "%.2f") << " | ";
-      if (self) md << fmt(r.runout, "%.4f") << " | " << fmt(r.stop_time, "%.3g") << " | " << fmt(r.front_rms_diff, "%.3g") << " | ";
-      md << "\n";
-      const std::string who = r.variant + (r.ladder_value.is_null() ? "" : " " + value_text(r.ladder_value));
-      if (!r.message.empty()) notes.push_back(who + " (" + r.outcome + "): " + r.message);
-      else if (!r.error_note.empty() && r.error_note != "reference (finest level)") notes.push_back(who + ": " + r.error_note);
-    }
-    if (self)
-      for (const auto& cv : conv)
-        if (cv.value("case", "") == c.name && cv.contains("orders"))
-          for (const auto& t : cv["orders"])
-            md << "\n" << cv.value("variant", "") << ": run-outs " << t["runout_m"].dump() << " m at dx " << t["dx_m"].dump()
-               << " m: observed order p = " << (t["p"].is_null() ? "not observed (" + t.value("reason", "") + ")" : fmt(t["p"].get<double>(), "%.2f"))
-               << ", Richardson run-out " << (t["richardson_runout_m"].is_null() ? "n/a" : fmt(t["richardson_runout_m"].get<double>(), "%.4f") + " m") << ".\n";
-    if (!notes.empty()) {
-      md << "\n";
-      for (const auto& n : notes) md << "- " << md_cell(n) << "\n";
-    }
-  }
-  md << "\n![work-precision: error against wall time](work-precision.svg)\n\n"
-        "![work-precision: error against CPU time](work-precision-cpu.svg)\n";
-  write_text(out / "study.md", md.str());
-
-  // work-precision.svg (wall time, as asked) and work-precision-cpu.svg (CPU time: on a shared machine the
-  // wall time of a run depends on the load, its CPU time much less).
-  for (const bool cpu : {false, true}) {
-    std::vector<PlotLine> lines;
-    for (const Case& c : s.cases) {
-      if (c.error == ErrorKind::None) continue;
-      for (const Variant& v : c.variants) {
-        PlotLine L{c.variants.size() > 1 ? c.name + " / " + v.name : c.name, {}};
-        for (const Row& r : rows) {
-          const double w = cpu ? r.cpu : r.wall;
-          if (r.case_name == c.name && r.variant == v.name && r.error && *r.error > 0 && w > 0)
-            L.points.emplace_back(w, *r.error);
-        }
-        if (!L.points.empty()) lines.push_back(std::move(L));
-      }
-    }
-    write_text(out / (cpu ? "work-precision-cpu.svg" : "work-precision.svg"),
-               work_precision_svg("Work-precision: " + s.name + (cpu ? " (CPU time)" : ""), lines,
-                                  cpu ? "CPU time per run (s)" : "wall time per run (s)"));
-  }
-}
-
 }  // namespace
 
 json run_study(const Study& s, const RunOptions& opt) {
@@ -469,11 +298,24 @@ json run_study(const Study& s, const RunOptions& opt) {
   fs::create_directories(out / "runs");
   const fs::path exe = opt.exe.empty() ? fs::read_symlink("/proc/self/exe") : opt.exe;
   const int threads = opt.threads.value_or(s.threads);
+  const int jobs = std::max(1, opt.jobs);
   json machine = {{"cores", static_cast<int>(std::thread::hardware_concurrency())}, {"threads_per_run", threads},
-                  {"loadavg_start", loadavg()}, {"started_utc", utc_now()}};
+                  {"runs_at_a_time", jobs}, {"loadavg_start", loadavg()}, {"started_utc", utc_now()}};
+  // First every run's row, in the study's order: the scene made and checked, a rejection or a resumed run
+  // settled at once, every other run queued. Then the queue runs, `jobs` children at a time, each
+  // finished run published (outputs rewritten, rows in study order) as soon as it ends.
   std::vector<Row> rows;
-  json conv = json::array();
-  bool stopped = false;
+  std::vector<char> done;
+  struct Group {  // one (case, variant) ladder: its rows, their scenes, how many still run
+    const Case* c;
+    std::vector<std::size_t> rows;
+    std::vector<std::optional<Scene>> scenes;
+    std::size_t left = 0;
+    std::optional<json> conv;
+  };
+  std::vector<Group> groups;
+  struct Task { std::size_t row, group; std::string text; double kill_after; std::string label; };
+  std::vector<Task> tasks;
   for (const Case& c : s.cases) {
     if (!opt.only.empty() && std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end()) continue;
     json base;
@@ -484,9 +326,9 @@ json run_study(const Study& s, const RunOptions& opt) {
     }
     for (const Variant& v : c.variants) {
       const Ladder& L = v.ladder ? *v.ladder : c.ladder;
-      std::vector<std::size_t> idx;
-      std::vector<std::optional<Scene>> scenes;
-      for (std::size_t k = 0; k < L.values.size() && !stopped; ++k) {
+      groups.push_back(Group{&c, {}, {}, 0, std::nullopt});
+      Group& g = groups.back();
+      for (std::size_t k = 0; k < L.values.size(); ++k) {
         Row r;
         r.case_name = c.name;
         r.variant = v.name;
@@ -497,6 +339,7 @@ json run_study(const Study& s, const RunOptions& opt) {
         std::snprintf(lvl, sizeof lvl, "%02u", static_cast<unsigned>(k));
         r.dir = (fs::path("runs") / c.name / v.name / (std::string(lvl) + "_" + value_label(L.values[k]))).string();
         const fs::path dir = out / r.dir;
+        const std::string label = c.name + " / " + v.name + " / " + value_text(L.values[k]);
         std::optional<Scene> scene;
         // The scene: base, case overrides, variant overrides, the ladder value, the limits.
         json doc = base;
@@ -527,9 +370,11 @@ json run_study(const Study& s, const RunOptions& opt) {
             for (std::size_t p = 0; (p = why.find('\n', p)) != std::string::npos;) why.replace(p, 1, "; ");
           }
         }
+        bool settled = true;
         if (!why.empty()) {
           r.outcome = "rejected";
           r.message = why;
+          if (opt.verbose) std::cerr << "study " << s.name << ": " << label << ": rejected: " << r.message << "\n";
         } else {
           scene = *load.scene;
           r.dx = scene->solver.dx;
@@ -546,52 +391,89 @@ json run_study(const Study& s, const RunOptions& opt) {
           }
           if (reuse) {
             r.reused = true;
+            read_summary(dir, r);
+            if (opt.verbose)
+              std::cerr << "study " << s.name << ": " << label << ": (resumed) " << r.outcome << ", "
+                        << fmt(r.wall, "%.1f") << " s wall\n";
           } else {
-            fs::remove_all(dir);
-            fs::create_directories(dir);
-            write_text(dir / "scene.json", text);
             const double cap = scene->run.max_wall_seconds;
             double kill_after = cap + std::max(60.0, 0.25 * cap);
             for (const Limits* l : {&s.limits, &c.limits, &v.limits})
               if (l->kill_after_seconds) kill_after = *l->kill_after_seconds;
-            if (opt.verbose)
-              std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
-                        << " ... " << std::flush;
-            run_child(exe, dir, threads, needs_snapshots(c.error), kill_after, r, opt.cancel);
-            write_json_file(dir / "run.json", {{"outcome", r.outcome}, {"message", r.message}, {"wall_seconds", r.wall},
-                                               {"cpu_seconds", r.cpu}, {"peak_rss_MiB", r.peak_rss_mib},
-                                               {"exit_code", r.exit_code}});
+            tasks.push_back(Task{rows.size(), groups.size() - 1, text, kill_after, label});
+            ++g.left;
+            settled = false;
           }
-          read_summary(dir, r);
-          if (opt.verbose && r.reused)
-            std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
-                      << " ... (resumed) ";
-          if (opt.verbose) std::cerr << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
-          // Only the study's own interruption stops it; a child cancelled by someone else is an outcome.
-          if (opt.cancel && opt.cancel->load()) stopped = true;
         }
-        if (opt.verbose && r.outcome == "rejected" && !r.reused)
-          std::cerr << "study " << s.name << ": " << c.name << " / " << v.name << " / " << value_text(L.values[k])
-                    << ": rejected: " << r.message << "\n";
-        idx.push_back(rows.size());
-        scenes.push_back(scene);
+        g.rows.push_back(rows.size());
+        g.scenes.push_back(scene);
         rows.push_back(std::move(r));
-        machine["loadavg_end"] = loadavg();
-        machine["finished_utc"] = utc_now();
-        write_outputs(s, opt, rows, conv, machine, out);
+        done.push_back(settled);
       }
-      std::vector<Row*> vr;
-      for (std::size_t i : idx) vr.push_back(&rows[i]);
-      conv.push_back(evaluate(c, vr, scenes, out));
-      write_outputs(s, opt, rows, conv, machine, out);
-      if (stopped) break;
     }
-    if (stopped) break;
   }
-  machine["loadavg_end"] = loadavg();
-  machine["finished_utc"] = utc_now();
-  machine["interrupted"] = stopped;
-  write_outputs(s, opt, rows, conv, machine, out);
+
+  // Outputs from the finished rows, in study order; a ladder is evaluated once all its runs have ended
+  // (`final`: also one cut short by an interruption, from the runs it has).
+  std::mutex mu;
+  const auto publish = [&](bool final) {
+    json conv = json::array();
+    std::vector<Row> finished;
+    for (Group& g : groups) {
+      if (!g.conv && (g.left == 0 || final)) {
+        std::vector<Row*> vr;
+        std::vector<std::optional<Scene>> sc;
+        for (std::size_t k = 0; k < g.rows.size(); ++k)
+          if (done[g.rows[k]]) { vr.push_back(&rows[g.rows[k]]); sc.push_back(g.scenes[k]); }
+        if (!vr.empty() || g.left == 0) g.conv = evaluate(*g.c, vr, sc, out);
+      }
+      if (g.conv) conv.push_back(*g.conv);
+    }
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      if (done[k]) finished.push_back(rows[k]);
+    machine["loadavg_end"] = loadavg();
+    machine["finished_utc"] = utc_now();
+    write_outputs(s, opt, finished, conv, machine, out);
+  };
+  publish(false);
+  // Only the study's own interruption stops it (no new run starts; the running ones see the same Ctrl-C and
+  // stop as cancelled); a child cancelled by someone else is an outcome.
+  std::atomic<std::size_t> next{0};
+  const auto worker = [&] {
+    for (std::size_t t; (t = next.fetch_add(1)) < tasks.size();) {
+      if (opt.cancel && opt.cancel->load()) return;
+      const Task& task = tasks[t];
+      Row r;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        r = rows[task.row];
+        if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": started\n";
+      }
+      const fs::path dir = out / r.dir;
+      fs::remove_all(dir);
+      fs::create_directories(dir);
+      write_text(dir / "scene.json", task.text);
+      run_child(exe, dir, threads, needs_snapshots(groups[task.group].c->error), task.kill_after, r, opt.cancel);
+      write_json_file(dir / "run.json", {{"outcome", r.outcome}, {"message", r.message}, {"wall_seconds", r.wall},
+                                         {"cpu_seconds", r.cpu}, {"peak_rss_MiB", r.peak_rss_mib},
+                                         {"exit_code", r.exit_code}});
+      read_summary(dir, r);
+      std::lock_guard<std::mutex> lock(mu);
+      if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": " << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
+      rows[task.row] = std::move(r);
+      done[task.row] = 1;
+      --groups[task.group].left;
+      publish(false);
+    }
+  };
+  {
+    std::vector<std::thread> pool;
+    for (int j = 1; j < jobs && static_cast<std::size_t>(j) < tasks.size(); ++j) pool.emplace_back(worker);
+    worker();
+    for (auto& th : pool) th.join();
+  }
+  machine["interrupted"] = opt.cancel && opt.cancel->load();
+  publish(true);
   return json::parse(std::ifstream(out / "study.json"));
 }
 

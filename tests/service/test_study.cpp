@@ -1,7 +1,7 @@
 // `snowsph study` (docs/studies.md): a tiny study of three short 2-D still-water runs, a case rejected at
 // validation and a run killed by the study's own timer, run through the real command line; the outputs are
 // parsed back (CSV rows, JSON, observed orders, SVG well-formed); resume; bad study files exit 2 naming the
-// field.
+// field; two runs at a time give the same rows.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -142,6 +142,61 @@ TEST(Study, TinyStudyRunsAndRecordsEveryOutcome) {
     EXPECT_EQ(j2["runs"][k]["wall_seconds"], runs[k]["wall_seconds"]);
   }
   for (int k = 0; k < 3; ++k) EXPECT_EQ(j2["runs"][k]["error"], runs[k]["error"]);
+  fs::remove_all(d);
+}
+
+// Two runs at a time (--jobs 2): the same rows in the same order, the same outcomes and, each run being
+// the same deterministic child, the same steps and errors to the bit as one at a time; the orders are
+// recomputed from them. The run killed after 1 s comes first, so with two at a time the three short levels
+// end before it: rows kept in the order they finished would fail. The study records how many ran at once.
+const char* kSlowFirst = R"({
+  "name": "slow-first",
+  "limits": {"max_wall_seconds": 120},
+  "cases": [
+    {"name": "killed", "scene": "still-water-2d.json", "set": {"/end_time": 100, "/resolution/dx": 0.01},
+     "limits": {"kill_after_seconds": 1}},
+    {"name": "bad", "scene": "still-water-2d.json", "set": {"/fluid/gamma": 50}},
+    {"name": "still", "scene": "still-water-2d.json", "set": {"/end_time": 0.3},
+     "ladder": {"dx": [0.1, 0.05, 0.025]}, "error": "still_water_pressure"}
+  ]
+})";
+
+TEST(Study, TwoRunsAtATimeGiveTheSameRowsInStudyOrder) {
+  const fs::path d = fresh_dir("jobs");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "still-water-2d.json");
+  std::ofstream(d / "tiny.json") << kSlowFirst;
+  const auto cmd = [&](const std::string& out, int jobs) {
+    return std::string(SNOWSPH_EXE) + " study " + (d / "tiny.json").string() + " --out " + (d / out).string() +
+           " --threads 1 --jobs " + std::to_string(jobs) + " 2>" + (d / ("err-" + out + ".txt")).string();
+  };
+  ASSERT_EQ(run(cmd("one", 1)), 0) << slurp(d / "err-one.txt");
+  ASSERT_EQ(run(cmd("two", 2)), 0) << slurp(d / "err-two.txt");
+  const json a = json::parse(slurp(d / "one/study.json")), b = json::parse(slurp(d / "two/study.json"));
+  EXPECT_EQ(a["machine"]["runs_at_a_time"], 1);
+  EXPECT_EQ(b["machine"]["runs_at_a_time"], 2);
+  ASSERT_EQ(b["runs"].size(), 5u);
+  ASSERT_EQ(a["runs"].size(), b["runs"].size());
+  for (std::size_t k = 0; k < a["runs"].size(); ++k) {
+    const json &x = a["runs"][k], &y = b["runs"][k];
+    EXPECT_EQ(x["case"], y["case"]) << k;
+    EXPECT_EQ(x["level"], y["level"]) << k;
+    EXPECT_EQ(x["dir"], y["dir"]) << k;
+    EXPECT_EQ(x["outcome"], y["outcome"]) << k << ": " << y["message"];
+    if (x["outcome"] != "completed") continue;
+    EXPECT_EQ(x["steps"], y["steps"]) << k;
+    EXPECT_EQ(x["error"], y["error"]) << k;
+    EXPECT_EQ(x["order_p"], y["order_p"]) << k;
+  }
+  EXPECT_EQ(b["runs"][0]["outcome"], "hang-killed");
+  EXPECT_EQ(b["runs"][1]["outcome"], "rejected");
+  for (int k = 2; k < 5; ++k) {
+    EXPECT_EQ(b["runs"][k]["case"], "still");
+    EXPECT_EQ(b["runs"][k]["level"], k - 2);
+    EXPECT_TRUE(b["runs"][k]["error"].is_number()) << b["runs"][k]["error_note"];
+  }
+  EXPECT_TRUE(b["runs"][4]["order_p"].is_number());
+  EXPECT_EQ(a["convergence"].size(), b["convergence"].size());
+  EXPECT_NE(slurp(d / "two/study.md").find("2 run(s) at a time"), std::string::npos);
   fs::remove_all(d);
 }
 
