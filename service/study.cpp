@@ -299,7 +299,12 @@ json run_study(const Study& s, const RunOptions& opt) {
   const fs::path exe = opt.exe.empty() ? fs::read_symlink("/proc/self/exe") : opt.exe;
   const int threads = opt.threads.value_or(s.threads);
   const int jobs = std::max(1, opt.jobs);
-  json machine = {{"cores", static_cast<int>(std::thread::hardware_concurrency())}, {"threads_per_run", threads},
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  if (opt.verbose && cores > 0 && jobs * threads > cores)
+    std::cerr << "study " << s.name << ": warning: " << jobs << " runs at a time x " << threads << " threads = "
+              << jobs * threads << " threads on " << cores << " cores; the runs will wait for cores and their "
+              << "wall times will say so\n";
+  json machine = {{"cores", cores}, {"threads_per_run", threads},
                   {"runs_at_a_time", jobs}, {"loadavg_start", loadavg()}, {"started_utc", utc_now()}};
   // First every run's row, in the study's order: the scene made and checked, a rejection or a resumed run
   // settled at once, every other run queued. Then the queue runs, `jobs` children at a time, each

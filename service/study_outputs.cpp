@@ -111,6 +111,10 @@ void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>
     for (const Row& r : rows) any |= r.case_name == c.name;
     if (!any) continue;
     const bool self = c.error == ErrorKind::AvalancheSelfConvergence;
+    // A flume case's run-out and stop time are its results even without an error to compute (a sweep).
+    bool flume = false;
+    for (const Row& r : rows) flume |= r.case_name == c.name && r.runout.has_value();
+    const bool avalanche = self || flume;
     md << "\n## " << c.name << "\n\n";
     if (!c.description.empty()) md << c.description << "\n\n";
     md << "Error: " << (c.error == ErrorKind::None ? "none (outcome only)" : std::string("`") + to_string(c.error) + "` (" + error_name(c.error) + ")");
@@ -121,7 +125,8 @@ void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>
                        " | steps | simulated s | wall s | CPU s | peak RSS MiB |";
     std::string sep = "|---|---|---|---|---|---|---|---|---|";
     if (c.error != ErrorKind::None) { head += " error | p |"; sep += "---|---|"; }
-    if (self) { head += " run-out m | stop s | front RMS diff m |"; sep += "---|---|---|"; }
+    if (avalanche) { head += " run-out m | stop s |"; sep += "---|---|"; }
+    if (self) { head += " front RMS diff m |"; sep += "---|"; }
     md << head << "\n" << sep << "\n";
     std::vector<std::string> notes;
     for (const Row& r : rows) {
@@ -132,7 +137,8 @@ void write_outputs(const Study& s, const RunOptions& opt, const std::vector<Row>
          << " | " << fmt(r.steps, "%.0f") << " | " << fmt(r.sim_time, "%.4g") << " | " << fmt(r.wall, "%.1f") << " | "
          << fmt(r.cpu, "%.1f") << " | " << fmt(r.peak_rss_mib, "%.0f") << " | ";
       if (c.error != ErrorKind::None) md << fmt(r.error) << " | " << fmt(r.order, "%.2f") << " | ";
-      if (self) md << fmt(r.runout, "%.4f") << " | " << fmt(r.stop_time, "%.3g") << " | " << fmt(r.front_rms_diff, "%.3g") << " | ";
+      if (avalanche) md << fmt(r.runout, "%.4f") << " | " << fmt(r.stop_time, "%.3g") << " | ";
+      if (self) md << fmt(r.front_rms_diff, "%.3g") << " | ";
       md << "\n";
       std::string who = r.variant;
       if (!r.ladder_value.is_null()) { who += ' '; who += value_text(r.ladder_value); }

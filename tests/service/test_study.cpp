@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "snowsph/scene_json.hpp"
 #include "study.hpp"
 
 namespace {
@@ -200,6 +201,38 @@ TEST(Study, TwoRunsAtATimeGiveTheSameRowsInStudyOrder) {
   fs::remove_all(d);
 }
 
+// A flume case's table in study.md has its run-out and stop time even with no error to compute (a sweep):
+// the figures a hazard sweep is run for. A still-water case beside it has neither column.
+TEST(Study, FlumeSweepTableShowsTheRunOut) {
+  const fs::path d = fresh_dir("flume");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "kato-a-preview.json", d / "kato.json");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "still.json");
+  std::ofstream(d / "sweep.json") << R"({"name": "sweep", "cases": [
+    {"name": "flume", "scene": "kato.json", "set": {"/end_time": 0.02},
+     "ladder": {"key": "/material/tan_phi", "values": [0.87, 1.0]}},
+    {"name": "still", "scene": "still.json", "set": {"/end_time": 0.02}}]})";
+  const std::string cmd = std::string(SNOWSPH_EXE) + " study " + (d / "sweep.json").string() + " --out " +
+                          (d / "out").string() + " --jobs 2 2>" + (d / "err.txt").string();
+  ASSERT_EQ(run(cmd), 0) << slurp(d / "err.txt");
+  const json j = json::parse(slurp(d / "out/study.json"));
+  ASSERT_EQ(j["runs"].size(), 3u);
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_EQ(j["runs"][k]["outcome"], "completed") << j["runs"][k]["message"];
+    ASSERT_TRUE(j["runs"][k]["runout_m"].is_number());
+  }
+  const std::string md = slurp(d / "out/study.md");
+  const std::size_t flume = md.find("## flume"), still = md.find("## still");
+  ASSERT_NE(flume, std::string::npos);
+  ASSERT_NE(still, std::string::npos);
+  const std::size_t cols = md.find("| run-out m | stop s |", flume);
+  EXPECT_LT(cols, still) << md;
+  char row[64];
+  std::snprintf(row, sizeof row, "| %.4f |", j["runs"][0]["runout_m"].get<double>());
+  EXPECT_NE(md.find(row, flume), std::string::npos) << row << "\n" << md;
+  EXPECT_EQ(md.find("run-out m", still), std::string::npos);
+  fs::remove_all(d);
+}
+
 TEST(Study, BadStudyFileExits2NamingTheField) {
   const fs::path d = fresh_dir("bad");
   fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "s.json");
@@ -210,6 +243,41 @@ TEST(Study, BadStudyFileExits2NamingTheField) {
   EXPECT_NE(slurp(d / "err.txt").find("/cases/0/ladder/dx/1"), std::string::npos) << slurp(d / "err.txt");
   EXPECT_FALSE(fs::exists(d / "out/study.csv"));
   fs::remove_all(d);
+}
+
+// Every study shipped in scenes/studies loads, and every one of its runs' scenes (the base with the case's
+// and variant's overrides and the ladder's value, as the runner makes them) passes validation, but in the
+// stability study, whose bad inputs are meant to be rejected: a typo in a key or a value out of range
+// there would otherwise show only as a rejected run, minutes into a study.
+TEST(Study, ShippedStudiesLoadAndEveryRunsSceneIsValid) {
+  int files = 0, runs = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(SNOWSPH_SCENES) / "studies")) {
+    if (e.path().extension() != ".json") continue;
+    ++files;
+    SCOPED_TRACE(e.path().filename().string());
+    snowsph::study::Study st;
+    ASSERT_NO_THROW(st = snowsph::study::load_study(e.path()));
+    // (the stability study holds bad inputs on purpose; StabilitySweep checks their outcomes)
+    const bool bad_inputs = st.name == "stability";
+    for (const auto& c : st.cases)
+      for (const auto& v : c.variants) {
+        const auto& L = v.ladder ? *v.ladder : c.ladder;
+        for (const json& value : L.values) {
+          json doc = json::parse(slurp(c.scene));
+          for (const json* set : {&c.set, &v.set})
+            for (auto it = set->begin(); it != set->end(); ++it) doc[json::json_pointer(it.key())] = it.value();
+          if (c.has_ladder || v.ladder) doc[json::json_pointer(L.key)] = value;
+          if ((c.has_ladder || v.ladder) && L.is_dx())
+            for (const auto& [ptr, factor] : L.dx_multiples) doc[json::json_pointer(ptr)] = factor * value.get<double>();
+          const snowsph::SceneLoad load = snowsph::parse_scene(doc);
+          EXPECT_TRUE(load.ok() || bad_inputs) << c.name << " / " << v.name << " / " << value.dump() << ": "
+                                               << snowsph::format_violations(load.violations);
+          ++runs;
+        }
+      }
+  }
+  EXPECT_GE(files, 4);
+  EXPECT_GT(runs, 10);
 }
 
 TEST(Study, SpecErrorsNameTheField) {
