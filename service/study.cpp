@@ -11,6 +11,7 @@
 #include <cstring>
 #include <ctime>
 #include <fcntl.h>
+#include <exception>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -443,32 +444,44 @@ json run_study(const Study& s, const RunOptions& opt) {
   publish(false);
   // Only the study's own interruption stops it (no new run starts; the running ones see the same Ctrl-C and
   // stop as cancelled); a child cancelled by someone else is an outcome.
+  // An error in a worker (fork failed, the disk full) must not leave its thread: the first is kept, no new
+  // run starts, and it is thrown once the running ones have ended and the outputs are written.
   std::atomic<std::size_t> next{0};
-  const auto worker = [&] {
-    for (std::size_t t; (t = next.fetch_add(1)) < tasks.size();) {
-      if (opt.cancel && opt.cancel->load()) return;
-      const Task& task = tasks[t];
-      Row r;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        r = rows[task.row];
-        if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": started\n";
-      }
-      const fs::path dir = out / r.dir;
-      fs::remove_all(dir);
-      fs::create_directories(dir);
-      write_text(dir / "scene.json", task.text);
-      run_child(exe, dir, threads, needs_snapshots(groups[task.group].c->error), task.kill_after, r, opt.cancel);
-      write_json_file(dir / "run.json", {{"outcome", r.outcome}, {"message", r.message}, {"wall_seconds", r.wall},
-                                         {"cpu_seconds", r.cpu}, {"peak_rss_MiB", r.peak_rss_mib},
-                                         {"exit_code", r.exit_code}});
-      read_summary(dir, r);
+  std::atomic<bool> failing{false};
+  std::exception_ptr failed;
+  const auto run_one = [&](const Task& task) {
+    Row r;
+    {
       std::lock_guard<std::mutex> lock(mu);
-      if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": " << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
-      rows[task.row] = std::move(r);
-      done[task.row] = 1;
-      --groups[task.group].left;
-      publish(false);
+      r = rows[task.row];
+      if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": started\n";
+    }
+    const fs::path dir = out / r.dir;
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    write_text(dir / "scene.json", task.text);
+    run_child(exe, dir, threads, needs_snapshots(groups[task.group].c->error), task.kill_after, r, opt.cancel);
+    write_json_file(dir / "run.json", {{"outcome", r.outcome}, {"message", r.message}, {"wall_seconds", r.wall},
+                                       {"cpu_seconds", r.cpu}, {"peak_rss_MiB", r.peak_rss_mib},
+                                       {"exit_code", r.exit_code}});
+    read_summary(dir, r);
+    std::lock_guard<std::mutex> lock(mu);
+    if (opt.verbose) std::cerr << "study " << s.name << ": " << task.label << ": " << r.outcome << ", " << fmt(r.wall, "%.1f") << " s wall\n";
+    rows[task.row] = std::move(r);
+    done[task.row] = 1;
+    --groups[task.group].left;
+    publish(false);
+  };
+  const auto worker = [&] {
+    try {
+      for (std::size_t t; (t = next.fetch_add(1)) < tasks.size();) {
+        if ((opt.cancel && opt.cancel->load()) || failing.load()) return;
+        run_one(tasks[t]);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!failed) failed = std::current_exception();
+      failing = true;
     }
   };
   {
@@ -477,7 +490,11 @@ json run_study(const Study& s, const RunOptions& opt) {
     worker();
     for (auto& th : pool) th.join();
   }
-  machine["interrupted"] = opt.cancel && opt.cancel->load();
+  machine["interrupted"] = (opt.cancel && opt.cancel->load()) || failing.load();
+  if (failed) {
+    try { publish(true); } catch (...) {}  // (the worker's error is the one to report)
+    std::rethrow_exception(failed);
+  }
   publish(true);
   return json::parse(std::ifstream(out / "study.json"));
 }
