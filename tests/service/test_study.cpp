@@ -233,6 +233,21 @@ TEST(Study, FlumeSweepTableShowsTheRunOut) {
   fs::remove_all(d);
 }
 
+// An error inside one of the runner's threads (here a run's folder that cannot be made: a file is in the
+// way) ends the study with exit 1 and the error's text, as with one run at a time, not with an abort.
+TEST(Study, AnErrorInAWorkerThreadEndsTheStudyCleanly) {
+  const fs::path d = fresh_dir("worker-error");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "still-water-2d.json");
+  std::ofstream(d / "tiny.json") << kTiny;
+  fs::create_directories(d / "out/runs");
+  std::ofstream(d / "out/runs/still") << "in the way\n";
+  const std::string cmd = std::string(SNOWSPH_EXE) + " study " + (d / "tiny.json").string() + " --out " +
+                          (d / "out").string() + " --jobs 2 2>" + (d / "err.txt").string();
+  EXPECT_EQ(run(cmd), 1) << slurp(d / "err.txt");
+  EXPECT_NE(slurp(d / "err.txt").find("runs/still"), std::string::npos) << slurp(d / "err.txt");
+  fs::remove_all(d);
+}
+
 TEST(Study, BadStudyFileExits2NamingTheField) {
   const fs::path d = fresh_dir("bad");
   fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "s.json");
