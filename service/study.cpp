@@ -1,11 +1,13 @@
 // Running a study: scenes resolved from the case, variant and ladder value; each run a child process
-// (`snowsph run`); error norms from the run's outputs (verification.hpp); observed orders (convergence.hpp);
-// the outputs study.csv / study.json / study.md / work-precision.svg (docs/studies.md).
+// (`snowsph run`), `--jobs` of them at a time; error norms from the run's outputs (verification.hpp);
+// observed orders (convergence.hpp). The outputs (study.csv / study.json / study.md / work-precision.svg,
+// docs/studies.md) are written by study_outputs.cpp.
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -16,7 +18,6 @@
 #include <iostream>
 #include <map>
 #include <mutex>
-#include <atomic>
 #include <sstream>
 #include <thread>
 
@@ -50,7 +51,6 @@ namespace {
 using namespace detail;
 
 // ---- one run ------------------------------------------------------------------------------------------
-
 
 std::optional<double> opt_num(const json& j, const json::json_pointer& p) {
   if (!j.contains(p) || !j[p].is_number()) return std::nullopt;
@@ -274,7 +274,7 @@ json evaluate(const Case& c, std::vector<Row*>& rows, const std::vector<std::opt
   return conv;
 }
 
-// ---- when ----------------------------------------------------------------------------------------------
+// ---- the machine's load and the clock, for the record ----------------------------------------------
 
 std::string loadavg() {
   std::ifstream f("/proc/loadavg");
