@@ -49,7 +49,8 @@ int cmd_serve(const std::vector<std::string>& args) {
   service::ServiceConfig cfg;
   cfg.scenes_dir = SNOWSPH_SCENES_DIR;
   cfg.web_dir = SNOWSPH_WEB_DIR;
-  cfg.threads_per_job = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  bool threads_given = false;
   std::string token_file;
   auto value = [&](std::size_t& k) -> const std::string& {
     if (k + 1 >= args.size()) throw UsageError(args[k] + " needs a value");
@@ -61,7 +62,10 @@ int cmd_serve(const std::vector<std::string>& args) {
     else if (a == "--port") cfg.port = int_option("--port", value(k), 0, 65535);
     else if (a == "--data") cfg.data_dir = value(k);
     else if (a == "--workers") cfg.workers = int_option("--workers", value(k), 1, 256);
-    else if (a == "--threads-per-job") cfg.threads_per_job = int_option("--threads-per-job", value(k), 1, 1024);
+    else if (a == "--threads-per-job") {
+      cfg.threads_per_job = int_option("--threads-per-job", value(k), 1, 1024);
+      threads_given = true;
+    }
     else if (a == "--http-threads") cfg.http_threads = int_option("--http-threads", value(k), 2, 1024);
     else if (a == "--max-particles") cfg.max_particles = int_option("--max-particles", value(k), 1, 2'000'000'000);
     else if (a == "--max-queue") cfg.max_queue = int_option("--max-queue", value(k), 1, 1'000'000);
@@ -72,6 +76,13 @@ int cmd_serve(const std::vector<std::string>& args) {
     else throw UsageError("unexpected argument '" + a + "'");
   }
   if (cfg.host.empty()) throw UsageError("--host must not be empty");
+  // The cores shared among the workers unless told otherwise: two workers each on every core would put two
+  // OpenMP teams on each core, whose threads then wait for one another (docs/api.md).
+  if (!threads_given) cfg.threads_per_job = std::max(1, cores / cfg.workers);
+  else if (cfg.workers * cfg.threads_per_job > cores)
+    std::cerr << "snowsph serve: warning: " << cfg.workers << " workers x " << cfg.threads_per_job << " threads = "
+              << cfg.workers * cfg.threads_per_job << " threads on " << cores << " cores; jobs running together "
+              << "will wait for cores\n";
   if (!token_file.empty()) cfg.token = read_token_file(token_file);
   else if (const char* t = std::getenv("SNOWSPH_TOKEN"); t && *t) cfg.token = t;
   std::error_code ec;

@@ -85,15 +85,21 @@ TEST(ServiceJobs, TwentyConcurrentSubmissionsWithTwoWorkersAllFinishOnce) {
 // `snowsph serve` as a child process on its own port, output in a log file.
 class ServeProcess {
 public:
-  ServeProcess(const fs::path& data, const fs::path& log) : log_(log) {
+  // `pool`: the worker options (default: one worker on one thread).
+  ServeProcess(const fs::path& data, const fs::path& log,
+               std::vector<std::string> pool = {"--workers", "1", "--threads-per-job", "1"})
+      : log_(log) {
+    std::vector<std::string> args{SNOWSPH_EXE, "serve", "--port", "0", "--data", data.string(), "--scenes", SNOWSPH_SCENES};
+    args.insert(args.end(), pool.begin(), pool.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
     pid_ = fork();
     if (pid_ == 0) {
       const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       dup2(fd, 1);
       dup2(fd, 2);
-      const std::string d = data.string();
-      execl(SNOWSPH_EXE, SNOWSPH_EXE, "serve", "--port", "0", "--data", d.c_str(), "--workers", "1",
-            "--threads-per-job", "1", "--scenes", SNOWSPH_SCENES, static_cast<char*>(nullptr));
+      execv(argv[0], argv.data());
       _exit(127);
     }
     const auto t0 = Clock::now();
@@ -235,6 +241,30 @@ TEST(ServiceJobs, GracefulShutdownHandsTheRunningJobBackToTheQueue) {
   EXPECT_EQ(j->status, "accepted");
   EXPECT_EQ(j->attempts, 0);  // a graceful hand-back does not count as an attempt
   EXPECT_TRUE(st.integrity_check());
+}
+
+// `--workers N` alone shares the cores among the workers (at least one thread each); until session 25 each
+// job took every core, so two workers put two OpenMP teams on each core. Read from the start-up line.
+TEST(ServiceJobs, WorkersShareTheCoresUnlessThreadsPerJobIsGiven) {
+  const TempDir tmp("share");
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const auto shown = [&](const std::vector<std::string>& pool, const std::string& log) {
+    ServeProcess p(tmp.path / "data", tmp.path / log, pool);
+    EXPECT_GT(p.port, 0) << p.log_text();
+    const std::string text = p.log_text();
+    std::smatch m;
+    const std::regex re("([0-9]+) worker\\(s\\) x ([0-9]+) thread\\(s\\)");
+    EXPECT_TRUE(std::regex_search(text, m, re)) << text;
+    return m.empty() ? std::make_pair(-1, -1) : std::make_pair(std::stoi(m[1]), std::stoi(m[2]));
+  };
+  EXPECT_EQ(shown({"--workers", "2"}, "a.log"), std::make_pair(2, std::max(1, cores / 2)));
+  EXPECT_EQ(shown({"--workers", "1"}, "b.log"), std::make_pair(1, cores));
+  EXPECT_EQ(shown({"--workers", "2", "--threads-per-job", "3"}, "c.log"), std::make_pair(2, 3));
+  const std::string warned = [&] {
+    ServeProcess p(tmp.path / "data", tmp.path / "d.log", {"--workers", "2", "--threads-per-job", std::to_string(cores)});
+    return p.log_text();
+  }();
+  EXPECT_NE(warned.find("warning: 2 workers x"), std::string::npos) << warned;
 }
 
 }  // namespace
