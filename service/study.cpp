@@ -299,8 +299,10 @@ json run_study(const Study& s, const RunOptions& opt) {
   fs::create_directories(out / "runs");
   const fs::path exe = opt.exe.empty() ? fs::read_symlink("/proc/self/exe") : opt.exe;
   const int threads = opt.threads.value_or(s.threads);
-  const int jobs = std::max(1, opt.jobs);
   const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  // By default the runs share the cores: two one-thread runs at a time on two cores (a sweep on one core
+  // left the other idle; two runs side by side did not slow each other measurably, docs/studies.md).
+  const int jobs = std::max(1, opt.jobs.value_or(cores > 0 ? cores / threads : 1));
   if (opt.verbose && cores > 0 && jobs * threads > cores)
     std::cerr << "study " << s.name << ": warning: " << jobs << " runs at a time x " << threads << " threads = "
               << jobs * threads << " threads on " << cores << " cores; the runs will wait for cores and their "

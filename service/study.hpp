@@ -72,7 +72,7 @@ struct RunOptions {
   std::filesystem::path out_dir;
   std::filesystem::path exe;             // the snowsph executable (default /proc/self/exe)
   std::optional<int> threads;            // overrides the study's
-  int jobs = 1;                          // runs at a time (each its own child process)
+  std::optional<int> jobs;               // runs at a time, each its own child process; default cores / threads
   std::vector<std::string> only;         // case names; empty = all
   bool resume = true;                    // reuse runs whose folder has a finished run.json for the same scene
   const std::atomic<bool>* cancel = nullptr;
