@@ -3,12 +3,17 @@
 // parsed back (CSV rows, JSON, observed orders, SVG well-formed); resume; bad study files exit 2 naming the
 // field; two runs at a time give the same rows.
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -245,6 +250,53 @@ TEST(Study, AnErrorInAWorkerThreadEndsTheStudyCleanly) {
                           (d / "out").string() + " --jobs 2 2>" + (d / "err.txt").string();
   EXPECT_EQ(run(cmd), 1) << slurp(d / "err.txt");
   EXPECT_NE(slurp(d / "err.txt").find("runs/still"), std::string::npos) << slurp(d / "err.txt");
+  fs::remove_all(d);
+}
+
+// Ctrl-C with two runs going: both stop as `cancelled`, the third never starts, the study exits 1 with its
+// outputs written and `interrupted` set. (SIGINT to the process group, as a terminal sends it.)
+TEST(Study, InterruptedWithTwoRunsGoingCancelsBothAndStartsNoMore) {
+  const fs::path d = fresh_dir("interrupt");
+  fs::copy_file(fs::path(SNOWSPH_SCENES) / "still-water-2d.json", d / "still-water-2d.json");
+  std::ofstream(d / "long.json") << R"({"name": "long", "limits": {"max_wall_seconds": 120},
+    "cases": [{"name": "still", "scene": "still-water-2d.json", "set": {"/end_time": 100, "/resolution/dx": 0.01},
+               "ladder": {"key": "/fluid/gamma", "values": [7, 6, 5]}}]})";
+  const std::string err = (d / "err.txt").string(), study = (d / "long.json").string(), out = (d / "out").string();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    setpgid(0, 0);
+    const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 2);
+    execl(SNOWSPH_EXE, SNOWSPH_EXE, "study", study.c_str(), "--out", out.c_str(), "--threads", "1", "--jobs", "2",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  setpgid(pid, pid);  // (either side may set it first)
+  const auto started = [&] {
+    const std::string e = slurp(err);
+    int n = 0;
+    for (std::size_t k = 0; (k = e.find(": started", k)) != std::string::npos; ++k) ++n;
+    return n;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto since = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  while (started() < 2 && since() < 30) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(started(), 2) << slurp(err);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // (the children past their start-up)
+  kill(-pid, SIGINT);
+  int status = 0;
+  pid_t w = 0;
+  while ((w = waitpid(pid, &status, WNOHANG)) == 0 && since() < 60) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  if (w == 0) { kill(-pid, SIGKILL); waitpid(pid, &status, 0); }
+  ASSERT_EQ(w, pid) << "the study did not end after SIGINT";
+  ASSERT_TRUE(WIFEXITED(status)) << slurp(err);
+  EXPECT_EQ(WEXITSTATUS(status), 1) << slurp(err);
+  const json j = json::parse(slurp(d / "out/study.json"));
+  EXPECT_TRUE(j["machine"]["interrupted"].get<bool>());
+  ASSERT_EQ(j["runs"].size(), 2u) << j["runs"].dump();
+  for (const auto& r : j["runs"]) EXPECT_EQ(r["outcome"], "cancelled") << r.dump();
+  EXPECT_FALSE(fs::exists(d / "out/runs/still/default/02_5")) << "a third run started";
   fs::remove_all(d);
 }
 
