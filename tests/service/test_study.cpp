@@ -273,17 +273,36 @@ TEST(Study, InterruptedWithTwoRunsGoingCancelsBothAndStartsNoMore) {
     _exit(127);
   }
   setpgid(pid, pid);  // (either side may set it first)
-  const auto started = [&] {
-    const std::string e = slurp(err);
+  // The runs that catch SIGINT (`snowsph run` sets its handler once its scene is loaded; before that the
+  // signal would kill it and read as a crash): children of the study, exec'd, whose SigCgt mask has SIGINT.
+  const auto catching = [&] {
     int n = 0;
-    for (std::size_t k = 0; (k = e.find(": started", k)) != std::string::npos; ++k) ++n;
+    for (const auto& e : fs::directory_iterator("/proc")) {
+      const std::string name = e.path().filename().string();
+      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+      const std::string stat = slurp(e.path() / "stat");
+      const std::size_t paren = stat.rfind(')');
+      if (paren == std::string::npos) continue;
+      std::istringstream rest(stat.substr(paren + 2));
+      std::string state;
+      long ppid = 0;
+      rest >> state >> ppid;
+      if (ppid != pid) continue;
+      // (`run` in argv[1]: past its exec; before it the child is a copy of the study, handler and all)
+      const std::string cmdline = slurp(e.path() / "cmdline");
+      if (cmdline.find(std::string("\0run\0", 5)) == std::string::npos) continue;
+      const std::string status = slurp(e.path() / "status");
+      const std::size_t at = status.find("SigCgt:");
+      if (at == std::string::npos) continue;
+      const unsigned long long mask = std::stoull(status.substr(at + 7), nullptr, 16);
+      n += (mask >> (SIGINT - 1)) & 1ull;
+    }
     return n;
   };
   const auto t0 = std::chrono::steady_clock::now();
   const auto since = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  while (started() < 2 && since() < 30) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_EQ(started(), 2) << slurp(err);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // (the children past their start-up)
+  while (catching() < 2 && since() < 30) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(catching(), 2) << slurp(err);
   kill(-pid, SIGINT);
   int status = 0;
   pid_t w = 0;
