@@ -294,6 +294,25 @@ std::string utc_now() {
 
 }  // namespace
 
+json run_scene_doc(const Study& s, const Case& c, const Variant& v, std::size_t level, json doc) {
+  const Ladder& L = v.ladder ? *v.ladder : c.ladder;
+  const bool ladder = c.has_ladder || v.ladder;
+  apply(doc, c.set);
+  apply(doc, v.set);
+  if (ladder) doc[json::json_pointer(L.key)] = L.values.at(level);
+  if (ladder && L.is_dx())
+    for (const auto& [ptr, factor] : L.dx_multiples) doc[json::json_pointer(ptr)] = factor * L.values[level].get<double>();
+  apply_limits(doc, s.limits);
+  apply_limits(doc, c.limits);
+  apply_limits(doc, v.limits);
+  if (needs_snapshots(c.error)) {  // the error needs the last state: at least a frame at the end
+    const json::json_pointer fi("/output/frame_interval");
+    if (doc.contains(fi) && doc[fi].is_number() && doc[fi].get<double>() == 0 && doc.contains("end_time"))
+      doc[fi] = doc["end_time"];
+  }
+  return doc;
+}
+
 json run_study(const Study& s, const RunOptions& opt) {
   const fs::path out = opt.out_dir;
   fs::create_directories(out / "runs");
@@ -349,23 +368,10 @@ json run_study(const Study& s, const RunOptions& opt) {
         const fs::path dir = out / r.dir;
         const std::string label = c.name + " / " + v.name + " / " + value_text(L.values[k]);
         std::optional<Scene> scene;
-        // The scene: base, case overrides, variant overrides, the ladder value, the limits.
-        json doc = base;
+        json doc;
         std::string why;
         try {
-          apply(doc, c.set);
-          apply(doc, v.set);
-          if (!r.ladder_key.empty()) doc[json::json_pointer(L.key)] = L.values[k];
-          if (!r.ladder_key.empty() && L.is_dx())
-            for (const auto& [ptr, factor] : L.dx_multiples) doc[json::json_pointer(ptr)] = factor * L.values[k].get<double>();
-          apply_limits(doc, s.limits);
-          apply_limits(doc, c.limits);
-          apply_limits(doc, v.limits);
-          if (needs_snapshots(c.error)) {  // the error needs the last state: at least a frame at the end
-            const json::json_pointer fi("/output/frame_interval");
-            if (doc.contains(fi) && doc[fi].is_number() && doc[fi].get<double>() == 0 && doc.contains("end_time"))
-              doc[fi] = doc["end_time"];
-          }
+          doc = run_scene_doc(s, c, v, k, base);
         } catch (const json::exception& e) {
           why = std::string("override not applicable: ") + e.what();
         }

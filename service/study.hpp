@@ -80,6 +80,11 @@ struct RunOptions {
   std::string command_line;              // recorded in study.json / study.md
 };
 
+// The scene of one run, as the runner makes it: `base` (the case's scene file) with the case's and the
+// variant's overrides, the ladder's value at `level` (and its dx multiples), the limits, and a frame at the
+// end where the error needs one. Throws nlohmann::json::exception where an override does not apply.
+nlohmann::json run_scene_doc(const Study& s, const Case& c, const Variant& v, std::size_t level, nlohmann::json base);
+
 // Runs the study and writes the outputs; returns the study.json document.
 nlohmann::json run_study(const Study& s, const RunOptions& opt);
 

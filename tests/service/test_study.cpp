@@ -331,8 +331,8 @@ TEST(Study, BadStudyFileExits2NamingTheField) {
   fs::remove_all(d);
 }
 
-// Every study shipped in scenes/studies loads, and every one of its runs' scenes (the base with the case's
-// and variant's overrides and the ladder's value, as the runner makes them) passes validation, but in the
+// Every study shipped in scenes/studies loads, and every one of its runs' scenes (run_scene_doc(), as the
+// runner makes them: overrides, the ladder's value, the limits) passes validation, but in the
 // stability study, whose bad inputs are meant to be rejected: a typo in a key or a value out of range
 // there would otherwise show only as a rejected run, minutes into a study.
 TEST(Study, ShippedStudiesLoadAndEveryRunsSceneIsValid) {
@@ -348,13 +348,11 @@ TEST(Study, ShippedStudiesLoadAndEveryRunsSceneIsValid) {
     for (const auto& c : st.cases)
       for (const auto& v : c.variants) {
         const auto& L = v.ladder ? *v.ladder : c.ladder;
-        for (const json& value : L.values) {
-          json doc = json::parse(slurp(c.scene));
-          for (const json* set : {&c.set, &v.set})
-            for (auto it = set->begin(); it != set->end(); ++it) doc[json::json_pointer(it.key())] = it.value();
-          if (c.has_ladder || v.ladder) doc[json::json_pointer(L.key)] = value;
-          if ((c.has_ladder || v.ladder) && L.is_dx())
-            for (const auto& [ptr, factor] : L.dx_multiples) doc[json::json_pointer(ptr)] = factor * value.get<double>();
+        for (std::size_t level = 0; level < L.values.size(); ++level) {
+          const json& value = L.values[level];
+          json doc;
+          ASSERT_NO_THROW(doc = snowsph::study::run_scene_doc(st, c, v, level, json::parse(slurp(c.scene))))
+              << c.name << " / " << v.name << " / " << value.dump();
           const snowsph::SceneLoad load = snowsph::parse_scene(doc);
           EXPECT_TRUE(load.ok() || bad_inputs) << c.name << " / " << v.name << " / " << value.dump() << ": "
                                                << snowsph::format_violations(load.violations);
