@@ -21,16 +21,35 @@ long long block_axis_points(const FluidBlock& b, const SolverConfig& c, int a) {
   return std::max(0LL, std::llround((b.box.max[a] - b.box.min[a]) / c.dx) + extra);
 }
 
-// Calls emit(p) for the points of one fluid block (cell-centred lattice).
+// SplitMix64 (Steele, Lea & Flood 2014): a well-mixed 64-bit hash of a counter, so a jittered particle's
+// offset depends on (seed, its lattice index, axis) alone.
+std::uint64_t splitmix64(std::uint64_t z) {
+  z += 0x9E3779B97F4A7C15ULL;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+// Uniform in [-1, 1) from the hash's top 53 bits.
+double unit_offset(std::uint64_t seed, std::uint64_t index, int axis) {
+  const std::uint64_t h = splitmix64(splitmix64(seed) ^ splitmix64(3 * index + static_cast<std::uint64_t>(axis)));
+  return 2.0 * (static_cast<double>(h >> 11) * 0x1.0p-53) - 1.0;
+}
+
+// Calls emit(p) for the points of one fluid block (cell-centred or node lattice, jittered if asked).
 void block_points(const FluidBlock& b, const SolverConfig& c, const std::function<void(const Vec3&)>& emit) {
   long long n[3] = {1, 1, 1};
   const double shift = b.nodes ? 0.0 : 0.5;     // cell-centred: dx/2 inside the faces
   for (int a = 0; a < c.dim; ++a) n[a] = block_axis_points(b, c, a);
+  const double amp = b.jitter * c.dx;
   for (long long k = 0; k < n[2]; ++k)
     for (long long j = 0; j < n[1]; ++j)
       for (long long i = 0; i < n[0]; ++i) {
         Vec3 p{b.box.min.x + (i + shift) * c.dx, b.box.min.y + (j + shift) * c.dx, 0.0};
         p.z = c.dim == 3 ? b.box.min.z + (k + shift) * c.dx : 0.0;
+        if (amp > 0) {
+          const auto index = static_cast<std::uint64_t>(i + n[0] * (j + n[1] * k));
+          for (int a = 0; a < c.dim; ++a) p[a] += amp * unit_offset(b.seed, index, a);
+        }
         emit(p);
       }
 }

@@ -28,6 +28,8 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   f.release_height = r.number(b + "/release/height", 0.55);
   f.release_upslope_edge = r.number(b + "/release/upslope_edge", 0);
   f.release_nodes = r.get(b + "/release/lattice") != "cells";
+  f.release_jitter = r.number(b + "/release/jitter", 0);
+  f.release_seed = static_cast<std::uint64_t>(r.number(b + "/release/seed", 1));
   Obstacle& o = f.obstacle;
   const json type = r.get(b + "/obstacle/type");
   o.type = type == "stakes" ? ObstacleType::Stakes : type == "notched_wall" ? ObstacleType::NotchedWall : ObstacleType::None;
@@ -110,18 +112,23 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   // behind the wall rows, and deeper than 2h they feel no wall at all and fall through it (docs/stability.md).
   // The block's bottom face is horizontal and the surface only falls downslope, so over the part of the block
   // that lies above the flume the surface is highest at its upslope end.
+  // A jittered release's particles may lie up to jitter dx outside the box: the checks take the box that much
+  // larger (`reach`; the lattice's box itself without jitter).
   const auto box = f.release_box();
-  const double xa = std::max(box[0].x, 0.0), xb = std::min(box[1].x, f.profile.end_x());
-  if (xa < xb && box[0].z < f.profile.surface_z(xa) - 1e-9) {
-    const double need = f.release_height + f.profile.surface_z(xa) - box[0].z;
+  const double j = f.release_jitter * s.solver.dx;
+  const std::array<Vec3, 2> reach{box[0] - Vec3{j, j, j}, box[1] + Vec3{j, j, j}};
+  const double xa = std::max(reach[0].x, 0.0), xb = std::min(reach[1].x, f.profile.end_x());
+  if (xa < xb && reach[0].z < f.profile.surface_z(xa) - 1e-9) {
+    const double need = f.release_height + f.profile.surface_z(xa) - reach[0].z;
     r.fail(b + "/release/height", r.at(b + "/release/height"),
-           "release block intersects the slope: its bottom face (z = " + std::to_string(box[0].z) + " m) lies " +
-               std::to_string(f.profile.surface_z(xa) - box[0].z) + " m below the surface at x = " +
+           "release block intersects the slope: its bottom face (z = " + std::to_string(reach[0].z) + " m" +
+               (j > 0 ? ", less the jitter" : "") + ") lies " +
+               std::to_string(f.profile.surface_z(xa) - reach[0].z) + " m below the surface at x = " +
                std::to_string(xa) + " m; with this slope, size and upslope_edge the height must be at least " +
                std::to_string(need) + " m");
   }
   auto overlaps_block = [&](double x0, double x1, double y0, double y1, double top) {
-    return x0 < box[1].x && box[0].x < x1 && y0 < box[1].y && box[0].y < y1 && box[0].z < top;
+    return x0 < reach[1].x && reach[0].x < x1 && y0 < reach[1].y && reach[0].y < y1 && reach[0].z < top;
   };
   for (const auto& st : f.stakes())
     if (overlaps_block(st.x - st.radius, st.x + st.radius, st.y - st.radius, st.y + st.radius, st.height)) {
@@ -143,6 +150,8 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   blk.box = {box[0], box[1]};
   blk.hydrostatic = false;  // released in free fall: no pressure yet
   blk.nodes = f.release_nodes;
+  blk.jitter = f.release_jitter;
+  blk.seed = f.release_seed;
   s.geometry.blocks.push_back(blk);
   Wall surface;
   surface.type = WallType::Profile;

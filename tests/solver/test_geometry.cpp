@@ -46,6 +46,33 @@ TEST(Geometry, FluidBlockLatticeAndHydrostatics) {
   EXPECT_GT(top, 1000.0);
 }
 
+TEST(Geometry, JitteredBlockStaysNearItsLatticeAndIsReproducible) {
+  const SolverConfig c = config(3);
+  Geometry g;
+  g.blocks.push_back({{{0, 0, 0}, {0.6, 0.5, 0.4}}, {}, false});
+  const Particles lattice = build_particles(c, g);
+  g.blocks[0].jitter = 0.2;
+  const Particles a = build_particles(c, g), again = build_particles(c, g);
+  g.blocks[0].seed = 2;
+  const Particles b = build_particles(c, g);
+  ASSERT_EQ(a.size(), lattice.size());
+  ASSERT_EQ(b.size(), lattice.size());
+  double largest = 0, differ = 0;
+  Vec3 mean{};
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Vec3 d = a.x[i] - lattice.x[i];
+    for (int k = 0; k < 3; ++k) largest = std::max(largest, std::abs(d[k]));
+    mean += d * (1.0 / static_cast<double>(a.size()));
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(a.x[i][k], again.x[i][k]);  // the same seed: the same bits
+    differ = std::max(differ, norm(a.x[i] - b.x[i]));
+    EXPECT_EQ(a.mass[i], lattice.mass[i]);
+  }
+  EXPECT_LE(largest, 0.2 * c.dx);
+  EXPECT_GT(largest, 0.15 * c.dx);  // 120 particles x 3 axes of a uniform [-0.02, 0.02) m reach near the edge
+  EXPECT_LT(norm(mean), 0.2 * c.dx / 5);  // centred (the mean of 120 offsets of sd 0.0115 dx per axis)
+  EXPECT_GT(differ, 0.05 * c.dx);         // another seed, another arrangement
+}
+
 TEST(Geometry, TankRowsLieBehindTheWalls) {
   for (int dim : {2, 3}) {
     const SolverConfig c = config(dim);

@@ -110,6 +110,53 @@ TEST(KatoFlume, BadFlumeFieldsAreNamed) {
   EXPECT_TRUE(ptrs.count("/domain"));
 }
 
+// The release's jitter (flume.release.jitter, in dx): the same count and mass, every particle within the
+// amplitude of its node, and a value past the limit named.
+TEST(KatoFlume, JitteredReleaseKeepsItsSnowNearItsNodes) {
+  const Scene plain = load_scene("kato-a-preview.json");
+  const Scene jittered = load_scene("kato-a-preview.json", {{"flume", {{"release", {{"jitter", 0.1}, {"seed", 7}}}}}});
+  ASSERT_EQ(jittered.geometry.blocks.size(), 1u);
+  EXPECT_DOUBLE_EQ(jittered.geometry.blocks[0].jitter, 0.1);
+  EXPECT_EQ(jittered.geometry.blocks[0].seed, 7u);
+  const Particles a = build_particles(plain.solver, plain.geometry);
+  const Particles b = build_particles(jittered.solver, jittered.geometry);
+  ASSERT_EQ(a.size(), b.size());
+  const double dx = plain.solver.dx;
+  double largest = 0;
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (!a.is_fluid(i)) {  // the walls are the lattice's: the same to the bit
+      EXPECT_EQ(norm(a.x[i] - b.x[i]), 0.0);
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) largest = std::max(largest, std::abs(a.x[i][k] - b.x[i][k]));
+    moved += norm(a.x[i] - b.x[i]) > 0;
+  }
+  EXPECT_LE(largest, 0.1 * dx);
+  EXPECT_GT(largest, 0.09 * dx);
+  EXPECT_EQ(moved, 4096u);
+
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  json doc = json::parse(f);
+  doc["flume"]["release"]["jitter"] = 0.3;
+  const SceneLoad l = parse_scene(doc);
+  ASSERT_FALSE(l.ok());
+  ASSERT_EQ(l.violations.size(), 1u);
+  EXPECT_EQ(l.violations[0].pointer, "/flume/release/jitter");
+  EXPECT_NE(l.violations[0].message.find("0.25"), std::string::npos) << l.violations[0].message;
+
+  // The slope check takes the jitter in: a block 1 mm above the slope's top edge clears it as a lattice and
+  // not with its particles up to 2 mm off their nodes (0.1 dx at 0.02 m).
+  doc["flume"]["release"]["jitter"] = 0.0;
+  doc["flume"]["release"]["height"] = 0.15 + 0.001;  // (the slope falls 0.15 m under the block's half width)
+  EXPECT_TRUE(parse_scene(doc).ok());
+  doc["flume"]["release"]["jitter"] = 0.1;
+  const SceneLoad low = parse_scene(doc);
+  ASSERT_FALSE(low.ok());
+  EXPECT_EQ(low.violations[0].pointer, "/flume/release/height");
+  EXPECT_NE(low.violations[0].message.find("less the jitter"), std::string::npos) << low.violations[0].message;
+}
+
 // The snow lands on the slope almost at once (its upslope bottom edge 1 cm above it: 0.16 m above the slope
 // below the block's centre; lower, the block would start inside the slope, which the scene check refuses)
 // and flows until 0.2 s, the same with and without

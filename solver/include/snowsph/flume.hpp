@@ -7,6 +7,7 @@
 // The path coordinate s runs along the surface from the top edge, through the fillet, along the run-out.
 #pragma once
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -100,6 +101,8 @@ struct Flume {
   double release_height = 0.55;   // m, bottom face above the slope surface below the cube's centre
   double release_upslope_edge = 0.0;  // m, plan x of the cube's upslope face
   bool release_nodes = true;      // particles on lattice nodes (31^3 at dx = 0.01 m, the paper's count)
+  double release_jitter = 0;      // each particle off its node by up to this many dx per axis (geometry.hpp)
+  std::uint64_t release_seed = 1; // the jitter's seed
   Obstacle obstacle;
   FlumeMetricsSpec metrics;
   Georeference georeference;

@@ -5,6 +5,8 @@
 // the wall surface, so the first row sits one dx from the nearest fluid particle (the fluid lattice is
 // cell-centred: a block's particles sit dx/2 inside its faces), and successive rows are staggered.
 #pragma once
+
+#include <cstdint>
 #include <vector>
 
 #include "snowsph/config.hpp"
@@ -20,6 +22,13 @@ struct FluidBlock {
   // Lattice: cell-centred (particles dx/2 inside the faces, volume exact) or on the nodes including the faces
   // (n = L/dx + 1 per axis: the 31^3 particles of Abdelrazek et al.'s 0.3 m cube at dx = 0.01 m).
   bool nodes = false;
+  // Jitter: each particle moved off its lattice site by up to jitter dx on every axis (uniform, independent
+  // per axis), by a counter-based generator of (seed, lattice index): the same scene gives the same
+  // particles, on any machine and in any order of construction. 0 (the default): the lattice itself. What it
+  // is for: an ensemble of releases that differ only in the particles' arrangement, to measure how much of a
+  // result is the arrangement's (docs/kato.md, the lattice's share of the run-out).
+  double jitter = 0;
+  std::uint64_t seed = 1;
 };
 
 // The region a block's lattice fills, each particle with its cell of dx a side: per axis a < dim, n[a]
