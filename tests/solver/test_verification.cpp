@@ -211,6 +211,17 @@ TEST(ErrorEstimate, CoarseLevelsReleaseTheSameSnowWhereTheFineOneIs) {
       for (int a = 0; a < 3; ++a) EXPECT_NEAR(com[a], centre[a], 1e-9) << k.scene << " " << factor << " axis " << a;
     }
   }
+  // A jittered release is jittered at the coarse levels too, by the same fraction of their spacing and seed.
+  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  nlohmann::json doc = nlohmann::json::parse(f);
+  doc["flume"]["release"]["jitter"] = 0.1;
+  doc["flume"]["release"]["seed"] = 5;
+  const SceneLoad fine = parse_scene(doc);
+  ASSERT_TRUE(fine.ok()) << format_violations(fine.violations);
+  const SceneLoad coarse = parse_scene(coarse_level(fine.normalised, *fine.scene, 2.0).scene);
+  ASSERT_TRUE(coarse.ok()) << format_violations(coarse.violations);
+  EXPECT_DOUBLE_EQ(coarse.scene->geometry.blocks.at(0).jitter, 0.1);
+  EXPECT_EQ(coarse.scene->geometry.blocks.at(0).seed, 5u);
 }
 
 // A level whose front is at the flume's end is flagged, and no order is made of it: the small flume of
