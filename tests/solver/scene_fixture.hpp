@@ -41,9 +41,14 @@ class ScratchDir {
 
 inline ScratchDir temp_dir(const std::string& name) { return ScratchDir(name); }
 
-inline Scene load_scene(const std::string& name, const nlohmann::json& patch = nlohmann::json::object()) {
+// A shipped scene's JSON, as written.
+inline nlohmann::json scene_doc(const std::string& name) {
   std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + name);
-  nlohmann::json doc = nlohmann::json::parse(f);
+  return nlohmann::json::parse(f);
+}
+
+inline Scene load_scene(const std::string& name, const nlohmann::json& patch = nlohmann::json::object()) {
+  nlohmann::json doc = scene_doc(name);
   doc.merge_patch(patch);
   const SceneLoad l = parse_scene(doc);
   if (!l.ok()) throw std::runtime_error(name + ": " + format_violations(l.violations));

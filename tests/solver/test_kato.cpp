@@ -22,6 +22,7 @@ namespace {
 
 using nlohmann::json;
 using test::load_scene;
+using test::scene_doc;
 
 TEST(KatoFlume, ProfileIsContinuousAndProjectionInvertsIt) {
   const FlumeProfile p(45, 3.6, 1.8, 0.2);
@@ -86,8 +87,7 @@ TEST(KatoFlume, ObstaclesMakeObstacleParticlesOnlyWhenAsked) {
 }
 
 TEST(KatoFlume, CheckWarnsWhenAGapIsNotResolved) {
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-b-preview.json");
-  const SceneLoad b = parse_scene(json::parse(f));
+  const SceneLoad b = parse_scene(scene_doc("kato-b-preview.json"));
   ASSERT_TRUE(b.ok());
   ASSERT_EQ(b.warnings.size(), 1u);
   EXPECT_NE(b.warnings[0].find("not resolved"), std::string::npos);
@@ -96,8 +96,7 @@ TEST(KatoFlume, CheckWarnsWhenAGapIsNotResolved) {
 }
 
 TEST(KatoFlume, BadFlumeFieldsAreNamed) {
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
-  json doc = json::parse(f);
+  json doc = scene_doc("kato-a-preview.json");
   doc["flume"]["slope_angle_deg"] = 95;
   doc["flume"]["obstacle"]["stake_rows"] = 2;  // not a stakes obstacle
   doc["domain"] = {{"min", {0, 0, 0}}, {"max", {1, 1, 1}}};
@@ -136,8 +135,7 @@ TEST(KatoFlume, JitteredReleaseKeepsItsSnowNearItsNodes) {
   EXPECT_GT(largest, 0.09 * dx);
   EXPECT_EQ(moved, 4096u);
 
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
-  json doc = json::parse(f);
+  json doc = scene_doc("kato-a-preview.json");
   doc["flume"]["release"]["jitter"] = 0.3;
   const SceneLoad l = parse_scene(doc);
   ASSERT_FALSE(l.ok());

@@ -17,10 +17,7 @@ using nlohmann::json;
 
 namespace {
 
-json scene_doc(const std::string& name) {
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + name);
-  return json::parse(f);
-}
+using test::scene_doc;
 
 SceneLoad patched(const std::string& name, const json& patch) {
   json doc = scene_doc(name);

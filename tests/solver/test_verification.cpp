@@ -7,6 +7,8 @@
 #include <fstream>
 #include <tuple>
 
+#include "scene_fixture.hpp"
+
 #include "snowsph/convergence.hpp"
 #include "snowsph/error_estimate.hpp"
 #include "snowsph/geometry.hpp"
@@ -106,8 +108,7 @@ TEST(Verification, MartinMoyceTableReads) {
 // The Kato preview on a small flume (a 1.2-m slope, the given run-out floor, 0.8 m wide) with a 0.24-m
 // release at dx = 0.04 m, to 0.8 s, with the error estimate: seconds for all three levels.
 static nlohmann::json small_flume(double runout_length_m) {
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
-  nlohmann::json doc = nlohmann::json::parse(f);
+  nlohmann::json doc = test::scene_doc("kato-a-preview.json");
   doc.merge_patch({{"end_time", 0.8}, {"resolution", {{"dx", 0.04}}}, {"error_estimate", true},
                    {"output", {{"interval", 0.02}, {"frame_interval", 0}}},
                    {"flume", {{"slope_length", 1.2}, {"runout_length", runout_length_m}, {"width", 0.8},
@@ -170,8 +171,7 @@ TEST(ErrorEstimate, CoarseLevelsReleaseTheSameSnowWhereTheFineOneIs) {
   for (const Case& k : {Case{"kato-a.json", "nodes", 31, 16, 8, 0.01, 0.31 / 16, 0.31 / 8},
                         Case{"kato-a-preview.json", "nodes", 16, 8, 4, 0.02, 0.04, 0.08},
                         Case{"kato-a.json", "cells", 30, 15, 8, 0.01, 0.02, 0.0375}}) {
-    std::ifstream f(std::string(SNOWSPH_SCENES) + "/" + k.scene);
-    nlohmann::json doc = nlohmann::json::parse(f);
+    nlohmann::json doc = test::scene_doc(k.scene);
     doc["flume"]["release"]["lattice"] = k.lattice;
     const SceneLoad fine = parse_scene(doc);
     ASSERT_TRUE(fine.ok()) << format_violations(fine.violations);
@@ -212,8 +212,7 @@ TEST(ErrorEstimate, CoarseLevelsReleaseTheSameSnowWhereTheFineOneIs) {
     }
   }
   // A jittered release is jittered at the coarse levels too, by the same fraction of their spacing and seed.
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
-  nlohmann::json doc = nlohmann::json::parse(f);
+  nlohmann::json doc = test::scene_doc("kato-a-preview.json");
   doc["flume"]["release"]["jitter"] = 0.1;
   doc["flume"]["release"]["seed"] = 5;
   const SceneLoad fine = parse_scene(doc);
@@ -249,8 +248,7 @@ TEST(ErrorEstimate, AFrontAtTheFlumesEndIsNoRunOut) {
 }
 
 TEST(ErrorEstimate, NeedsAFlume) {
-  std::ifstream f(std::string(SNOWSPH_SCENES) + "/still-water-2d.json");
-  nlohmann::json doc = nlohmann::json::parse(f);
+  nlohmann::json doc = test::scene_doc("still-water-2d.json");
   doc["error_estimate"] = true;
   const SceneLoad load = parse_scene(doc);
   ASSERT_FALSE(load.ok());
