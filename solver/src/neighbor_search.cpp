@@ -32,8 +32,20 @@ NeighborhoodSearch::NeighborhoodSearch(double radius, const Box& domain, std::ar
       period_[a] = len;
     }
   }
-  const std::size_t ncells = static_cast<std::size_t>(n_[0]) * n_[1] * n_[2];
-  if (ncells > (std::size_t{1} << 27)) throw std::invalid_argument("neighbour grid too large");
+  // A huge, sparse domain (each axis within its cap, all three together too many cells: 512 MiB of cell starts
+  // at the cap) takes coarser cells on its finest axes until the grid fits. Before session 29 this threw, so
+  // that a scene the checks accepted (a flume release far from the flume) failed when its run began.
+  constexpr std::size_t kMaxCells = std::size_t{1} << 27;
+  const auto cells = [&] { return static_cast<std::size_t>(n_[0]) * n_[1] * n_[2]; };
+  while (cells() > kMaxCells) {
+    int a = -1;  // the finest axis that can be halved (a periodic one keeps its 3 cells)
+    for (int b = 0; b < dim; ++b)
+      if (n_[b] > 1 && !(periodic[b] && n_[b] < 6) && (a < 0 || n_[b] > n_[a])) a = b;
+    if (a < 0) throw std::invalid_argument("neighbour grid too large");  // (3 periodic axes of 5 cells: unreachable)
+    n_[a] = (n_[a] + 1) / 2;
+    inv_cell_[a] = n_[a] / (domain.max[a] - domain.min[a]);
+  }
+  const std::size_t ncells = cells();
   cell_count_ = ncells;
   cell_start_.assign(2, 0);  // no cell counted before the first update() (one spare: its counting sort fills in place)
 }

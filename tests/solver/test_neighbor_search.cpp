@@ -313,6 +313,22 @@ TEST(NeighborSearch, KeptHitsGiveTheListOfASecondSearch) {
   EXPECT_EQ(plain.offset, plain_twice.offset);
 }
 
+// A domain of 4096^3 search radii (each axis at its cap, 6.9e10 cells together) used to throw "neighbour grid
+// too large" when the simulation was built, after the scene's checks had passed. Its grid now takes coarser
+// cells (still no smaller than the radius) and finds the same pairs: two clusters of points far apart.
+TEST(NeighborSearch, HugeSparseDomainTakesCoarserCells) {
+  const double r = 0.05;
+  const Box box{{0, 0, 0}, {4096 * r, 4096 * r, 4096 * r}};
+  NeighborhoodSearch probe(r, box, {false, false, false}, 3);
+  const auto n = probe.cells();
+  EXPECT_LE(std::size_t(n[0]) * n[1] * n[2], std::size_t{1} << 27);
+  for (int a = 0; a < 3; ++a) EXPECT_LE(r, box.max[a] / n[a]) << "axis " << a;  // cells no smaller than r
+  auto p = random_points(800, Box{{0, 0, 0}, {0.5, 0.5, 0.5}}, 3, 11);
+  const auto q = random_points(800, Box{{200, 200, 200}, {200.5, 200.5, 200.5}}, 3, 12);
+  p.insert(p.end(), q.begin(), q.end());
+  expect_same(p, r, box, {false, false, false}, 3, 2);
+}
+
 TEST(NeighborSearch, RejectsTooShortPeriodicAxis) {
   EXPECT_THROW(NeighborhoodSearch(0.4, {{0, 0, 0}, {1, 1, 1}}, {true, false, false}, 3), std::invalid_argument);
 }
