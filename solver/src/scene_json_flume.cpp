@@ -107,6 +107,16 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   }
   if (f.release_size.y > f.width)
     r.fail(b + "/release/size/1", r.at(b + "/release/size"), "release block wider than the flume");
+  // The release height is measured from the surface below the block's centre, so the centre must lie over
+  // the flume; a block beyond either end would fall beside it (100 m upslope, it began 100 m up in the air and
+  // its run failed on a neighbour grid too large; session 29).
+  const double centre = f.release_upslope_edge + 0.5 * f.release_size.x;
+  if (centre < 0 || centre > f.profile.end_x())
+    r.fail(b + "/release/upslope_edge", r.at(b + "/release/upslope_edge"),
+           "the release block's centre (plan x = " + std::to_string(centre) +
+               " m) must lie over the flume, from its top edge (x = 0) to its end (x = " +
+               std::to_string(f.profile.end_x()) + " m): upslope_edge from " + std::to_string(-0.5 * f.release_size.x) +
+               " to " + std::to_string(f.profile.end_x() - 0.5 * f.release_size.x) + " m with this size");
 
   // The release block must not start inside the flume or an obstacle: snow particles below the surface sit
   // behind the wall rows, and deeper than 2h they feel no wall at all and fall through it (docs/stability.md).

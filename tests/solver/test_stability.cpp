@@ -210,6 +210,21 @@ TEST(StabilityValidation, ReleaseBlockInsideAnObstacleIsRejected) {
   EXPECT_EQ(violation_at(l, "/flume/release/height"), nullptr) << format_violations(l.violations);
 }
 
+TEST(StabilityValidation, ReleaseBlockBesideTheFlumeIsRejected) {
+  // The release height is taken from the surface below the block's centre: the centre must lie over the flume
+  // (from x = 0 at its top edge to its end). 100 m upslope, the block began 100 m up in the air and its run
+  // failed when the simulation was built (session 29's parameter sweep).
+  for (double edge : {-100.0, -0.16, 100.0}) {
+    const SceneLoad l = patched("kato-a-preview.json", {{"flume", {{"release", {{"upslope_edge", edge}}}}}});
+    ASSERT_FALSE(l.ok()) << edge;
+    const auto* v = violation_at(l, "/flume/release/upslope_edge");
+    ASSERT_NE(v, nullptr) << format_violations(l.violations);
+    EXPECT_NE(v->message.find("must lie over the flume"), std::string::npos) << v->message;
+  }
+  // Half the block beyond the top edge, its centre on it: accepted (the check is on the centre only).
+  EXPECT_TRUE(patched("kato-a-preview.json", {{"flume", {{"release", {{"upslope_edge", -0.15}, {"height", 0.7}}}}}}).ok());
+}
+
 TEST(StabilityValidation, DegenerateFluidBlocksAreRejected) {
   json doc = scene_doc("dambreak-2d.json");
   const json block = doc["fluid_blocks"][0];
