@@ -459,7 +459,16 @@ bool Simulation::check(std::int64_t step, double t, std::size_t bad) {
     d.quantity = "density_ratio"; d.value = q;
     d.limit = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   } else {
-    d.quantity = "position"; d.value = norm(P_.x[i]); d.limit = "inside the domain box (particle escaped)";
+    // The coordinate that left the box, with that axis's bounds (before session 29: |x| and "inside the
+    // domain box", which named neither the axis nor the side).
+    const Box& D = cfg_.domain;
+    int a = 0;
+    for (int b = 0; b < cfg_.dim; ++b)
+      if (P_.x[i][b] < D.min[b] || P_.x[i][b] > D.max[b]) { a = b; break; }
+    const auto num = [](double v) { std::ostringstream o; o << v; return o.str(); };
+    d.quantity = "position"; d.value = P_.x[i][a];
+    d.limit = std::string(1, "xyz"[a]) + " in [" + num(D.min[a]) + ", " + num(D.max[a]) +
+              "] m (the domain box: the particle escaped)";
   }
   diag_ = d;
   return false;

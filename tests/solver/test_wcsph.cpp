@@ -266,6 +266,11 @@ TEST(Simulation, EscapedParticleIsDiagnosed) {
   ASSERT_EQ(res.status, RunStatus::Unstable);
   EXPECT_EQ(res.diagnostic->quantity, "position");
   EXPECT_NE(res.diagnostic->limit.find("escaped"), std::string::npos);
+  // The axis and its bounds are named, and the value is the coordinate beyond them.
+  const std::string& lim = res.diagnostic->limit;
+  ASSERT_TRUE(lim.rfind("x in [-0.01, 0.07] m", 0) == 0 || lim.rfind("y in [-0.01, 0.2] m", 0) == 0) << lim;
+  const double lo = -0.01, hi = lim[0] == 'x' ? 0.07 : 0.2;
+  EXPECT_TRUE(res.diagnostic->value < lo || res.diagnostic->value > hi) << res.diagnostic->value << " " << lim;
 }
 
 TEST(Simulation, InviscidSceneMakesOnlyWhatItNeeds) {
