@@ -107,6 +107,16 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   }
   if (f.release_size.y > f.width)
     r.fail(b + "/release/size/1", r.at(b + "/release/size"), "release block wider than the flume");
+  // As for fluid blocks (scene_json.cpp): a release thinner than dx/2 on an axis is below the resolution. It
+  // was made as one layer of nodes, each of mass rho0 dx^3: a 1 mm slab at dx = 0.02 m carried 23 times its snow.
+  for (int a = 0; a < 3; ++a)
+    if (std::lround(f.release_size[a] / c.dx) < 1) {
+      r.fail(b + "/release/size/" + std::to_string(a), r.at(b + "/release/size"),
+             "release block below the resolution: it is " + std::to_string(f.release_size[a]) + " m along axis " +
+                 std::to_string(a) + ", less than dx/2 = " + std::to_string(0.5 * c.dx) +
+                 " m (its particles, of mass rho0 dx^3 each, would carry more snow than it holds)");
+      break;
+    }
   // The release height is measured from the surface below the block's centre, so the centre must lie over
   // the flume; a block beyond either end would fall beside it (100 m upslope, it began 100 m up in the air and
   // its run failed on a neighbour grid too large; session 29).

@@ -210,7 +210,7 @@ TEST(StabilityValidation, ReleaseBlockInsideAnObstacleIsRejected) {
   EXPECT_EQ(violation_at(l, "/flume/release/height"), nullptr) << format_violations(l.violations);
 }
 
-TEST(StabilityValidation, ReleaseBlockBesideTheFlumeIsRejected) {
+TEST(StabilityValidation, ReleaseBlockBesideTheFlumeOrBelowTheResolutionIsRejected) {
   // The release height is taken from the surface below the block's centre: the centre must lie over the flume
   // (from x = 0 at its top edge to its end). 100 m upslope, the block began 100 m up in the air and its run
   // failed when the simulation was built (session 29's parameter sweep).
@@ -221,6 +221,13 @@ TEST(StabilityValidation, ReleaseBlockBesideTheFlumeIsRejected) {
     ASSERT_NE(v, nullptr) << format_violations(l.violations);
     EXPECT_NE(v->message.find("must lie over the flume"), std::string::npos) << v->message;
   }
+  // A release thinner than dx/2 is below the resolution (as a fluid block is): a 1 mm slab at dx = 0.02 m was one
+  // layer of nodes carrying 23 times its snow.
+  const SceneLoad thin = patched("kato-a-preview.json", {{"flume", {{"release", {{"size", {0.3, 0.3, 0.001}}}}}}});
+  const auto* t = violation_at(thin, "/flume/release/size/2");
+  ASSERT_NE(t, nullptr) << format_violations(thin.violations);
+  EXPECT_NE(t->message.find("below the resolution"), std::string::npos) << t->message;
+  EXPECT_TRUE(patched("kato-a-preview.json", {{"flume", {{"release", {{"size", {0.3, 0.3, 0.011}}}}}}}).ok());
   // Half the block beyond the top edge, its centre on it: accepted (the check is on the centre only).
   EXPECT_TRUE(patched("kato-a-preview.json", {{"flume", {{"release", {{"upslope_edge", -0.15}, {"height", 0.7}}}}}}).ok());
 }
