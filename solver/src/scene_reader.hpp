@@ -178,6 +178,10 @@ inline Box read_box(Reader& r, const std::string& base) {
 
 inline void check_box(Reader& r, const std::string& base, const Box& b, int dim) {
   if (!r.present(base + "/min") || !r.present(base + "/max")) return;  // already reported as missing
+  // Nor when a corner was refused (not dim numbers, out of range): comparing what was read of it told a max of
+  // 0.5 that it "must exceed min[0] = 0" (session 29).
+  for (const Violation& v : r.errors)
+    if (v.pointer.rfind(base + "/min", 0) == 0 || v.pointer.rfind(base + "/max", 0) == 0) return;
   for (int a = 0; a < dim; ++a)
     if (!(b.max[a] > b.min[a]))
       r.fail(base + "/max/" + std::to_string(a), r.at(base + "/max/" + std::to_string(a)),

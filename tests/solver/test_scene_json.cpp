@@ -66,6 +66,15 @@ TEST(SceneJson, CrossFieldChecks) {
   s["domain"]["max"] = {0.05, 1};               // too short to be periodic, and block outside
   auto l = parse_scene(s);
   EXPECT_TRUE(has(l, "/fluid_blocks/0/max/0", "must exceed"));
+  // A corner that was refused is not compared: 3-D corners in a 2-D scene are reported as such, and no
+  // "must exceed min[0] = 0" follows for a max of 1 (session 29).
+  s = minimal();
+  s["domain"] = {{"min", {0, 0, 0}}, {"max", {1, 1, 1}}};
+  l = parse_scene(s);
+  EXPECT_TRUE(has(l, "/domain/min", "array of 2"));
+  EXPECT_TRUE(has(l, "/domain/max", "array of 2"));
+  EXPECT_FALSE(has(l, "/domain/max/0")) << format_violations(l.violations);
+  EXPECT_FALSE(has(l, "/domain/max/1")) << format_violations(l.violations);
   s = minimal();
   s["domain"]["periodic"] = {true, false};
   s["domain"]["max"] = {0.05, 1};
