@@ -11,6 +11,7 @@
 
 #include "cli.hpp"
 #include "snowsph/error_estimate.hpp"
+#include "snowsph/geometry.hpp"
 #include "snowsph/params.hpp"
 #include "snowsph/run.hpp"
 #include "snowsph/scene_json.hpp"
@@ -65,6 +66,28 @@ std::optional<SceneLoad> load_or_report(const std::string& path) {
   return load;
 }
 
+// A scene this machine cannot hold is refused before any particle is made (exit 2), as the service refuses one
+// over its particle cap: without this, dx = 1e-6 m on the dam break set out to make 6.5e9 particles. The bound
+// is the least memory per particle measured at 10^6 particles (docs/performance.md: 600 B with the Verlet
+// list, 293 B with cell_scan), so a scene refused here could not have run; one accepted may still not fit.
+bool refused_for_memory(const Scene& s, const std::string& path) {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0) return false;
+  const double memory_B = static_cast<double>(pages) * static_cast<double>(page);
+  const double per_particle_B = s.solver.neighbors == NeighborStorage::CellScan ? 290.0 : 600.0;
+  const auto cap = static_cast<std::size_t>(memory_B / per_particle_B);
+  const ParticleCounts n = count_particles(s.solver, s.geometry, cap);
+  if (!n.over_limit) return false;
+  std::ostringstream m;
+  m << "the scene would make more than " << cap << " particles (at least " << n.fluid << " fluid + " << n.boundary
+    << " boundary): at " << per_particle_B << " B each, the least measured, more than this machine's "
+    << memory_B / (1024.0 * 1024.0 * 1024.0) << " GiB of memory; use a larger dx";
+  std::ostringstream dx;
+  dx << s.solver.dx;
+  std::cerr << path << ": 1 problem(s):\n" << format_violations({Violation{"/resolution/dx", dx.str(), m.str()}});
+  return true;
+}
+
 std::string hms(double s) {
   char b[32];
   const long t = static_cast<long>(s + 0.5);
@@ -113,7 +136,7 @@ int cmd_run(const std::vector<std::string>& args) {
   if (scene_path.empty()) throw UsageError("run needs a scene file");
   if (out.empty()) throw UsageError("run needs --out DIR");
   const auto load = load_or_report(scene_path);
-  if (!load) return 2;
+  if (!load || refused_for_memory(*load->scene, scene_path)) return 2;
   make_out_dir(out);
   const Scene* scene = &*load->scene;
   RunOptions opt;

@@ -50,6 +50,12 @@ add_test(NAME cli.bad_option_values_exit_2
            test $r8 -eq 2 && grep -q -- '--sizes does not apply' e8 && test $r1 -eq 2 && grep -q -- '--out afile' e1 && test $r2 -eq 2 && grep -q -- '--end must be a number' e2 && \
            test $r3 -eq 2 && grep -q 'unknown section' e3 && test $r4 -eq 2 && grep -q -- '--scene' e4 && \
            test $r5 -eq 2 && grep -q 'twice' e5 && test $r6 -eq 2 && test $r7 -eq 0 && grep -q 'serve .--host' h.txt")
+# A scene no machine could hold (the dam break at dx = 1e-6 m: 6.5e9 particles) is refused before any particle
+# is made: exit 2, /resolution/dx named, no output folder (it used to set out to make them all).
+add_test(NAME cli.run_refuses_a_scene_beyond_memory
+         COMMAND sh -c "rm -rf tiny; sed 's/\"dx\": 0.00142875/\"dx\": 1e-6/' ${PROJECT_SOURCE_DIR}/scenes/dambreak-2d.json > tiny.json; \
+           grep -q '1e-6' tiny.json && $<TARGET_FILE:snowsph> run tiny.json --out tiny 2>e; rc=$?; \
+           test $rc -eq 2 && grep -q '/resolution/dx: the scene would make more than' e && test ! -e tiny")
 # Ctrl-C (SIGINT) stops a run as `cancelled`, exit 1, outputs still written. (The Kato preview to 4 s: about a
 # minute here, so the signal at 3 s lands mid-run on any machine; the 2-D dam break took 3.8 s, and a machine
 # a quarter faster would have finished it first.)
