@@ -4,6 +4,7 @@
 #include <numeric>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -15,7 +16,10 @@ namespace snowsph {
 
 std::string Diagnostic::message() const {
   std::ostringstream s;
-  s << quantity << " = " << value << " violates " << limit << " at step " << step << ", t = " << time << " s";
+  // The value to 9 digits: a coordinate just past the domain's edge (-0.2000004 against -0.2) must not print
+  // as the edge itself.
+  s << quantity << " = " << std::setprecision(9) << value << std::setprecision(6) << " violates " << limit
+    << " at step " << step << ", t = " << time << " s";
   if (particle >= 0) s << ", particle " << particle;
   return s.str();
 }

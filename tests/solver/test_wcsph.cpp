@@ -2,6 +2,9 @@
 // in 2-D and 3-D, thread-count independence and the unstable-run diagnostics.
 #include <gtest/gtest.h>
 
+#include <iomanip>
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -271,6 +274,11 @@ TEST(Simulation, EscapedParticleIsDiagnosed) {
   ASSERT_TRUE(lim.rfind("x in [-0.01, 0.07] m", 0) == 0 || lim.rfind("y in [-0.01, 0.2] m", 0) == 0) << lim;
   const double lo = -0.01, hi = lim[0] == 'x' ? 0.07 : 0.2;
   EXPECT_TRUE(res.diagnostic->value < lo || res.diagnostic->value > hi) << res.diagnostic->value << " " << lim;
+  // And the message prints it to 9 digits, so that it does not read as the edge itself.
+  std::ostringstream v;
+  v << std::setprecision(9) << res.diagnostic->value;
+  EXPECT_NE(res.diagnostic->message().find("position = " + v.str() + " violates"), std::string::npos)
+      << res.diagnostic->message();
 }
 
 TEST(Simulation, InviscidSceneMakesOnlyWhatItNeeds) {
