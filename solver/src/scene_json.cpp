@@ -384,6 +384,30 @@ std::string describe_scene(const Scene& s) {
     o << "newtonian, mu = " << c.material.viscosity << " Pa s.";
   else
     o << "inviscid.";
+  // The snow's mass against what its blocks' volume holds: a node lattice (the Kato release) has one more
+  // point per axis than the volume has cells, +10.3 % for the paper's 31^3, and more for a thin block.
+  if (!n.over_limit && n.fluid > 0) {
+    const double cell = c.dim == 3 ? c.dx * c.dx * c.dx : c.dx * c.dx;
+    const double mass = static_cast<double>(n.fluid) * c.rho0 * cell;
+    double volume = 0;
+    for (const auto& b : s.geometry.blocks) {
+      double v = 1;
+      for (int a = 0; a < c.dim; ++a) v *= b.box.max[a] - b.box.min[a];
+      volume += v;
+    }
+    o << " Fluid mass " << mass << (c.dim == 3 ? " kg" : " kg/m") << " (" << n.fluid << " particles of rho0 dx^"
+      << c.dim << ")";
+    const double ratio = mass / (c.rho0 * volume);
+    if (volume > 0 && std::abs(ratio - 1) > 0.005) {
+      o.precision(3);
+      o << "; the blocks' volume at rho0 holds " << c.rho0 * volume << (c.dim == 3 ? " kg" : " kg/m") << " ("
+        << std::showpos << 100 * (ratio - 1) << std::noshowpos << " %"
+        << (std::any_of(s.geometry.blocks.begin(), s.geometry.blocks.end(), [](const auto& b) { return b.nodes; })
+                ? ": a node lattice has one more point per axis)"
+                : ")");
+    }
+    o << ".";
+  }
   return o.str();
 }
 

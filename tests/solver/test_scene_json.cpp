@@ -192,6 +192,24 @@ TEST(SceneJson, ShippedScenesAndTheirNormalisedFormsAreValid) {
   EXPECT_GE(n, 17);
 }
 
+// The description states the snow's mass, and how far it is from what the blocks' volume holds: the node
+// lattice of the Kato release carries 31^3 / 30^3 - 1 = +10.3 % at the paper's dx, and +21.4 % in the preview
+// (16^3 particles of (0.02 m)^3 for a 0.3 m cube); a cell-centred block carries its volume.
+TEST(SceneJson, DescriptionStatesTheSnowsMassAgainstItsVolume) {
+  const auto paper = load_scene_file(std::string(SNOWSPH_SCENES) + "/kato-a.json");
+  ASSERT_TRUE(paper.ok());
+  const std::string d = describe_scene(*paper.scene);
+  EXPECT_NE(d.find("Fluid mass 9.533 kg (29791 particles"), std::string::npos) << d;
+  EXPECT_NE(d.find("holds 8.64 kg (+10.3 %: a node lattice"), std::string::npos) << d;
+  const auto preview = load_scene_file(std::string(SNOWSPH_SCENES) + "/kato-a-preview.json");
+  ASSERT_TRUE(preview.ok());
+  EXPECT_NE(describe_scene(*preview.scene).find("(+21.4 %"), std::string::npos) << describe_scene(*preview.scene);
+  const auto cube = load_scene_file(std::string(SNOWSPH_SCENES) + "/snow-cube-rest-3d.json");
+  ASSERT_TRUE(cube.ok());
+  EXPECT_NE(describe_scene(*cube.scene).find("Fluid mass 8.64 kg (3375 particles of rho0 dx^3)."), std::string::npos)
+      << describe_scene(*cube.scene);
+}
+
 TEST(SceneJson, DocsAreGeneratedFromTheParameterTable) {
   std::ifstream f(std::string(SNOWSPH_SCENES) + "/../docs/scene-format.md");
   ASSERT_TRUE(f) << "docs/scene-format.md missing";
