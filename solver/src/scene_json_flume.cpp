@@ -110,7 +110,7 @@ void read_flume(Reader& r, Scene& s, std::vector<std::string>& warnings) {
   // As for fluid blocks (scene_json.cpp): a release thinner than dx/2 on an axis is below the resolution. It
   // was made as one layer of nodes, each of mass rho0 dx^3: a 1 mm slab at dx = 0.02 m carried 23 times its snow.
   for (int a = 0; a < 3; ++a)
-    if (std::lround(f.release_size[a] / c.dx) < 1) {
+    if (f.release_size[a] < 0.5 * c.dx * (1 - 1e-9)) {  // (dx/2 itself passes: 0.01 / 0.02 rounds below 0.5)
       r.fail(b + "/release/size/" + std::to_string(a), r.at(b + "/release/size"),
              "release block below the resolution: it is " + std::to_string(f.release_size[a]) + " m along axis " +
                  std::to_string(a) + ", less than dx/2 = " + std::to_string(0.5 * c.dx) +

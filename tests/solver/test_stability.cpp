@@ -318,7 +318,10 @@ Outcome run_patch(json patch) {
 }  // namespace
 
 TEST(StabilityRuns, OneParticleFallsAndSlides) {
-  const Outcome o = run_patch({{"flume", {{"release", {{"size", {0.01, 0.01, 0.01}}, {"height", 0.05}}}}}});
+  // One cell of the cell-centred lattice at dx = 0.04 m. (Until session 29 a 0.01 m block on the node lattice:
+  // one node, 64 times the block's snow; a release thinner than dx/2 is now refused as below the resolution.)
+  const Outcome o = run_patch(
+      {{"flume", {{"release", {{"size", {0.04, 0.04, 0.04}}, {"lattice", "cells"}, {"height", 0.05}}}}}});
   EXPECT_EQ(o.r.fluid_particles, 1u);
   EXPECT_EQ(o.r.status, RunStatus::Completed) << o.summary["diagnostic"].dump();
   EXPECT_TRUE(all_finite(o.summary));
