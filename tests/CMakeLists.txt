@@ -19,6 +19,7 @@ add_executable(test_solver
   solver/test_kato.cpp
   solver/test_verification.cpp
   solver/test_stability.cpp
+  solver/test_artificial_stress.cpp
   solver/test_partner_loads.cpp
   solver/test_work_split.cpp
 )

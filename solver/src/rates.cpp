@@ -218,6 +218,7 @@ void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
   const bool viscous_force = viscous && !implicit;
   const bool tensor_form = viscous_force && cfg_.material.viscous_operator == ViscousOperator::StressTensor;
   const bool morris_form = viscous_force && !tensor_form;
+  const double eps_stress = cfg_.artificial_stress, inv_w_dx = eps_stress > 0 ? 1.0 / kernel_.W(cfg_.dx) : 0.0;
 #pragma omp parallel num_threads(threads_)
   {
   for_each_active([&](std::size_t i) {
@@ -235,7 +236,9 @@ void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
       const double rhoj = rho_eff_[j];
       const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
                                                           av.alpha, av.beta, av.epsilon);
-      a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij)) * gw;
+      const double stress =
+          eps_stress > 0 ? physics::artificial_stress(eps_stress, pi_r2, p_rho2_[j], kernel_.W(std::sqrt(r2)) * inv_w_dx) : 0.0;
+      a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij + stress)) * gw;
       if (morris_form) {
         // Morris et al. (1997) eq 30; a wall partner carries the no-slip velocity -(d_b/d_i) v_i.
         const bool wall = !P_.is_fluid(j);

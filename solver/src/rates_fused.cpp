@@ -54,6 +54,8 @@ struct PassConstants {
   float upx, upy, upz; // rho0 g / c0^2 times the up direction
   float av_a, av_b, av_eps;  // alpha c0, beta, epsilon h^2
   float ns_max;        // the largest d_b/d_i of the walls' no-slip factor (physics::no_slip_ratio)
+  float stress_eps;    // Monaghan's (2000) artificial stress epsilon (physics::artificial_stress)
+  float inv_w_dx;      // 1 / W(dx) with the kernel's alpha_d left out (as in kernel_shape())
 };
 
 // Particle i's own fields as its partners see them (its record), so that the two rows of a pair compute the
@@ -75,6 +77,13 @@ inline F16 kernel_F(const PassConstants& k, F16 R, F16 r) {
   return R < 1.0f ? inner : outer;
 }
 
+// The cubic spline's shape W / alpha_d (kernel.hpp), branch-free: for the artificial stress's W(r)/W(dx).
+inline F16 kernel_shape(F16 R) {
+  const F16 q = lanes::max(2.0f - R, F16{});
+  const F16 inner = 2.0f / 3.0f - R * R + 0.5f * R * R * R;
+  return R < 1.0f ? inner : q * q * q * (1.0f / 6.0f);
+}
+
 // A boundary row's pair: continuity only (eq 24).
 template <bool Periodic>
 [[gnu::always_inline]] inline F16 wall_pair_drho(const PassConstants& k, const RowOwner& o, const float* B) {
@@ -93,15 +102,17 @@ struct PairTerms {
   F16 dx, dy, dz, r2, inv_e, F, gx, gy, gz, vx, vy, vz, fj, drho, diffusion, ax, ay, az;
 };
 // Diffuse: density diffusion on (delta > 0); off, the term is neither computed nor summed (a scene pays only
-// for what it uses: the dam breaks run without it).
-template <bool Periodic, bool Same, bool Diffuse>
+// for what it uses: the dam breaks run without it). Stress: Monaghan's artificial stress on (epsilon > 0),
+// likewise compiled out when off.
+template <bool Periodic, bool Same, bool Diffuse, bool Stress>
 [[gnu::always_inline]] inline PairTerms fluid_pair(const PassConstants& k, const RowOwner& o, const float* B) {
   PairTerms t;
   t.dx = axis_delta<Periodic>(o.x, field(B, kX), k.Lx);
   t.dy = axis_delta<Periodic>(o.y, field(B, kY), k.Ly);
   t.dz = axis_delta<Periodic>(o.z, field(B, kZ), k.Lz);
   const F16 r2 = t.dx * t.dx + t.dy * t.dy + t.dz * t.dz, r = lanes::sqrt(r2);
-  const F16 F = kernel_F(k, r * k.inv_h, r);
+  const F16 R = r * k.inv_h;
+  const F16 F = kernel_F(k, R, r);
   t.r2 = r2; t.F = F;
   t.gx = F * t.dx; t.gy = F * t.dy; t.gz = F * t.dz;
   t.vx = o.vx - field(B, kVx); t.vy = o.vy - field(B, kVy); t.vz = o.vz - field(B, kVz);
@@ -123,7 +134,12 @@ template <bool Periodic, bool Same, bool Diffuse>
   const F16 mu_av = k.h * vr * inv_av;
   const F16 pi_any = (-k.av_a * mu_av + k.av_b * mu_av * mu_av) / (0.5f * (o.rho + field(B, kRhoEff)));
   const F16 pi = vr < 0.0f ? pi_any : F16{};  // approaching pairs only
-  const F16 s = mj * (o.pr2 + field(B, kPRho2) + pi);
+  F16 stress{};
+  if constexpr (Stress) {  // physics::artificial_stress(), lane by lane
+    const F16 f = kernel_shape(R) * k.inv_w_dx, f2 = f * f;
+    stress = k.stress_eps * (std::max(-o.pr2, 0.0f) + lanes::max(-field(B, kPRho2), F16{})) * (f2 * f2);
+  }
+  const F16 s = mj * (o.pr2 + field(B, kPRho2) + pi + stress);
   t.ax = -s * t.gx; t.ay = -s * t.gy; t.az = -s * t.gz;
   return t;
 }
@@ -134,10 +150,10 @@ enum Sum : std::size_t { kDrho = 0, kDiffusion, kAx, kAy, kAz, kGxx, kInviscidSu
 
 // The viscous row's pair: fluid_pair()'s terms, the velocity gradient's (eq 26-28) and the pair weight of
 // the implicit solve (implicit_viscosity.hpp), which this pass has every factor of at hand.
-template <bool Periodic, bool Same, bool Diffuse>
+template <bool Periodic, bool Same, bool Diffuse, bool Stress>
 [[gnu::always_inline]] inline F16 viscous_pair(const PassConstants& k, const RowOwner& o, const float* B,
                                                 F16 (&acc)[kViscousSums]) {
-  const PairTerms t = fluid_pair<Periodic, Same, Diffuse>(k, o, B);
+  const PairTerms t = fluid_pair<Periodic, Same, Diffuse, Stress>(k, o, B);
   acc[kDrho] += t.drho; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
   if constexpr (Diffuse) acc[kDiffusion] += t.diffusion;
   // Velocity gradient: a wall partner carries the no-slip velocity, the pair difference (1 + d_b/d_i) v_i.
@@ -189,7 +205,9 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::fun
   const PassConstants k{f(Ld.x), f(Ld.y), f(Ld.z), f(hd), f(1.0 / hd),
                         f(kernel_.alpha() / (hd * hd)), f(kernel_.alpha() / hd), f(0.01 * hd * hd),
                         f(rhoH_coef * up.x), f(rhoH_coef * up.y), f(rhoH_coef * up.z),
-                        f(av.alpha * c0_), f(av.beta), f(av.epsilon * hd * hd), f(cfg_.material.no_slip_ratio_max())};
+                        f(av.alpha * c0_), f(av.beta), f(av.epsilon * hd * hd), f(cfg_.material.no_slip_ratio_max()),
+                        f(cfg_.artificial_stress), f(kernel_.alpha() / kernel_.W(cfg_.dx))};
+  const bool stress_on = cfg_.artificial_stress > 0;
   const bool same_eps = k.av_eps == k.eta2;
   const double dd_coef = 2.0 * cfg_.density_diffusion.delta * hd * c0_;  // 2 delta h c0, Fourtakas et al. (2019) eq 9
   const bool diffusion_on = dd_coef != 0;
@@ -258,17 +276,18 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::fun
       acc_pairs_[i] = {0.0f, 0.0f, 0.0f};
       return 0.0;
     }
-    // The rest of the row, compiled four times: with one division shared (same) and without, with density
-    // diffusion and without. Inlined by force: when GCC left it a function of its own, the pair loops ran 3.5
+    // The rest of the row, compiled eight times: with one division shared (same) and without, with density
+    // diffusion and without, with the artificial stress and without. Inlined by force: when GCC left it a function of its own, the pair loops ran 3.5
     // times slower (docs/performance-log.md, session 15).
     float sum[kViscousSums];
-    const auto row_sums = [&](auto same, auto diffuse) __attribute__((always_inline)) {
+    const auto row_sums = [&](auto same, auto diffuse, auto stress) __attribute__((always_inline)) {
       constexpr bool Same = decltype(same)::value, Diffuse = decltype(diffuse)::value;
+      constexpr bool Stress = decltype(stress)::value;
       if (viscous) {
         F16 acc[kViscousSums] = {};
         for (std::uint32_t q = 0; q < n_row; q += 16) {
           const std::uint32_t n = load_block(q);
-          const F16 w = viscous_pair<Periodic, Same, Diffuse>(k, o, B, acc);
+          const F16 w = viscous_pair<Periodic, Same, Diffuse, Stress>(k, o, B, acc);
           lanes::store_first(pair_w + k0 + q, w, n);  // the weights for the solve (float there too)
         }
         lanes::lane_sums(acc, sum);
@@ -276,19 +295,23 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::fun
         F16 acc[kInviscidSums] = {};
         for (std::uint32_t q = 0; q < n_row; q += 16) {
           load_block(q);
-          const PairTerms t = fluid_pair<Periodic, Same, Diffuse>(k, o, B);
+          const PairTerms t = fluid_pair<Periodic, Same, Diffuse, Stress>(k, o, B);
           acc[kDrho] += t.drho; acc[kAx] += t.ax; acc[kAy] += t.ay; acc[kAz] += t.az;
           if constexpr (Diffuse) acc[kDiffusion] += t.diffusion;
         }
         lanes::lane_sums(acc, sum);
       }
     };
-    const auto with_eps = [&](auto diffuse) __attribute__((always_inline)) {
-      if (same_eps) row_sums(std::true_type{}, diffuse);
-      else row_sums(std::false_type{}, diffuse);
+    const auto with_eps = [&](auto diffuse, auto stress) __attribute__((always_inline)) {
+      if (same_eps) row_sums(std::true_type{}, diffuse, stress);
+      else row_sums(std::false_type{}, diffuse, stress);
     };
-    if (diffusion_on) with_eps(std::true_type{});
-    else with_eps(std::false_type{});
+    const auto with_stress = [&](auto diffuse) __attribute__((always_inline)) {
+      if (stress_on) with_eps(diffuse, std::true_type{});
+      else with_eps(diffuse, std::false_type{});
+    };
+    if (diffusion_on) with_stress(std::true_type{});
+    else with_stress(std::false_type{});
     drho_[i] = double{sum[kDrho]} + dd_coef * double{sum[kDiffusion]};
     acc_pairs_[i] = {sum[kAx], sum[kAy], sum[kAz]};  // gravity is added where it is read (accel())
     if (viscous) {

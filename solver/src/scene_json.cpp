@@ -153,6 +153,8 @@ SceneLoad parse_scene(const json& doc) {
                 r.number("/artificial_viscosity/epsilon", 0.01)};
   r.get("/density_diffusion");
   c.density_diffusion.delta = r.number("/density_diffusion/delta", 0);
+  r.get("/artificial_stress");
+  c.artificial_stress = r.number("/artificial_stress/epsilon", 0);
   c.cfl = r.number("/time_stepping/cfl", 0.2);
   c.density_ratio_min = r.number("/stability/density_ratio_min", 0.8);
   c.density_ratio_max = r.number("/stability/density_ratio_max", 1.25);

@@ -110,6 +110,8 @@ struct SolverConfig {
   Material material;
   ArtificialViscosity art_visc;
   DensityDiffusion density_diffusion;
+  // Monaghan (2000) artificial stress, epsilon (0 = off): physics::artificial_stress().
+  double artificial_stress = 0;
   double cfl = 0.2;            // Courant number C in dt = C min(...)
   double density_ratio_min = 0.8;  // stop as unstable when a fluid rho/rho0 leaves [min, max]
   double density_ratio_max = 1.25;

@@ -1,6 +1,8 @@
 // Physics terms as plain functions of one particle or one pair, so the loops in simulation.cpp read as the
 // paper's sums. Equation numbers: Abdelrazek, Kimura & Shimizu (2014), J. JSCE Ser. A2 70(2) I_681-I_690.
 #pragma once
+
+#include <algorithm>
 #include <cmath>
 
 #include "snowsph/vec.hpp"
@@ -13,6 +15,16 @@ inline double tait_pressure(double rho, double rho0, double B, double gamma) {
   // gamma = 7 is the usual case: integer power by multiplication (std::pow is the step's single dearest call).
   const double qg = gamma == 7.0 ? (q * q * q) * (q * q * q) * q : std::pow(q, gamma);
   return B * (qg - 1.0);
+}
+
+// Monaghan (2000, "SPH without a tensile instability", J. Comput. Phys. 159) artificial stress against the
+// tensile instability, in its isotropic form (the stress is a pressure, sigma = -p I): each particle in tension contributes
+// R = epsilon |p| / rho^2, and the pair adds (R_i + R_j) f^n to P_i/rho_i^2 + P_j/rho_j^2, f = W(r)/W(dx),
+// n = 4, so the repulsion acts only between particles closer than about dx. pr2 = p/rho^2 of each particle;
+// w_ratio = W(r_ij)/W(dx). Zero when neither is in tension or epsilon = 0.
+inline double artificial_stress(double epsilon, double pr2_i, double pr2_j, double w_ratio) {
+  const double f2 = w_ratio * w_ratio;
+  return epsilon * (std::max(-pr2_i, 0.0) + std::max(-pr2_j, 0.0)) * (f2 * f2);
 }
 
 // Monaghan artificial viscosity Pi_ij, eq 31-34. vij = v_i - v_j, rij = x_i - x_j; c_mean, rho_mean are the
