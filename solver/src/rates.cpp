@@ -231,19 +231,19 @@ void Simulation::evaluate(bool viscosity_needed, RateMaxima* maxima) {
     for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
       const std::uint32_t j = nl_.index[k];
       const Vec3 d = periodic ? search_.displacement(xi, x[j]) : xi - x[j];
-      const double r2 = dot(d, d);
-      const Vec3 gw = kernel_.F(std::sqrt(r2)) * d;
+      const double r2 = dot(d, d), r = std::sqrt(r2), Fij = kernel_.F(r);
+      const Vec3 gw = Fij * d;
       const double rhoj = rho_eff_[j];
       const double pi_ij = physics::artificial_viscosity(vi - v[j], d, r2, h, c0_, 0.5 * (rho[i] + rhoj),
                                                           av.alpha, av.beta, av.epsilon);
       const double stress =
-          eps_stress > 0 ? physics::artificial_stress(eps_stress, pi_r2, p_rho2_[j], kernel_.W(std::sqrt(r2)) * inv_w_dx) : 0.0;
+          eps_stress > 0 ? physics::artificial_stress(eps_stress, pi_r2, p_rho2_[j], kernel_.W(r) * inv_w_dx) : 0.0;
       a -= (m[j] * (pi_r2 + p_rho2_[j] + pi_ij + stress)) * gw;
       if (morris_form) {
         // Morris et al. (1997) eq 30; a wall partner carries the no-slip velocity -(d_b/d_i) v_i.
         const bool wall = !P_.is_fluid(j);
         const double mu_sum = mu_[i] + (wall ? mu_[i] : mu_[j]);
-        const double k = m[j] * mu_sum / (rho[i] * rhoj) * kernel_.F(std::sqrt(r2)) * r2 / (r2 + eta2);
+        const double k = m[j] * mu_sum / (rho[i] * rhoj) * Fij * r2 / (r2 + eta2);
         a += k * (wall ? (1.0 + physics::no_slip_ratio(P_.wall_normal[j], P_.wall_depth[j], d, ns_max)) * vi : vi - v[j]);
       }
       if (tensor_form) {

@@ -277,8 +277,8 @@ void Simulation::evaluate_fused(bool viscous, RateMaxima* maxima, const std::fun
       return 0.0;
     }
     // The rest of the row, compiled eight times: with one division shared (same) and without, with density
-    // diffusion and without, with the artificial stress and without. Inlined by force: when GCC left it a function of its own, the pair loops ran 3.5
-    // times slower (docs/performance-log.md, session 15).
+    // diffusion and without, with the artificial stress and without. Inlined by force: when GCC left it a
+    // function of its own, the pair loops ran 3.5 times slower (docs/performance-log.md, session 15).
     float sum[kViscousSums];
     const auto row_sums = [&](auto same, auto diffuse, auto stress) __attribute__((always_inline)) {
       constexpr bool Same = decltype(same)::value, Diffuse = decltype(diffuse)::value;

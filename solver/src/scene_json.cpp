@@ -389,8 +389,7 @@ std::string describe_scene(const Scene& s) {
   // The snow's mass against what its blocks' volume holds: a node lattice (the Kato release) has one more
   // point per axis than the volume has cells, +10.3 % for the paper's 31^3, and more for a thin block.
   if (!n.over_limit && n.fluid > 0) {
-    const double cell = c.dim == 3 ? c.dx * c.dx * c.dx : c.dx * c.dx;
-    const double mass = static_cast<double>(n.fluid) * c.rho0 * cell;
+    const double mass = static_cast<double>(n.fluid) * c.particle_mass();
     double volume = 0;
     for (const auto& b : s.geometry.blocks) {
       double v = 1;
